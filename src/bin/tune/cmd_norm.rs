@@ -1,0 +1,87 @@
+//! `tune norm`: the H∞ norm of LTI models.
+
+use crate::cli::{Format, NormArgs};
+use crate::exit::Exit;
+use crate::fmt::num;
+use crate::models::load_model;
+use anyhow::Result;
+use attune::norm::{hinf_norm, HinfOptions, Stability};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct Row {
+    file: String,
+    hinf: Option<f64>,
+    peak_rad_s: Option<f64>,
+    stable: bool,
+    iterations: usize,
+    evaluations: usize,
+    /// The offending pole `[re, im]` when the model is not stable.
+    unstable_pole: Option<[f64; 2]>,
+}
+
+pub fn run(args: &NormArgs) -> Result<Exit> {
+    let opts = HinfOptions::with_rel_tol(args.tol).map_err(|e| crate::exit::bad_input(format!("--tol: {e}")))?;
+    let mut rows = Vec::new();
+    let mut status = Exit::Ok;
+    for path in &args.files {
+        let model = match load_model(path) {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                status = Exit::BadInput;
+                continue;
+            }
+        };
+        let sys = model.lti.to_ss();
+        match hinf_norm(&sys, &opts) {
+            Ok(r) => {
+                let pole = match r.stability {
+                    Stability::Stable => None,
+                    Stability::Unstable { pole } | Stability::ImaginaryAxisPole { pole } => Some([pole.re, pole.im]),
+                };
+                rows.push(Row {
+                    file: path.display().to_string(),
+                    hinf: r.value.is_finite().then_some(r.value),
+                    peak_rad_s: r.peak_rad_s,
+                    stable: r.stability.is_stable(),
+                    iterations: r.iterations,
+                    evaluations: r.evaluations,
+                    unstable_pole: pole,
+                });
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", path.display());
+                if status == Exit::Ok {
+                    status = Exit::Failure;
+                }
+            }
+        }
+    }
+    let out = match args.format {
+        Format::Json => serde_json::to_string_pretty(&rows)? + "\n",
+        Format::Text if rows.is_empty() => String::new(),
+        Format::Text => text(&rows),
+    };
+    crate::io::emit(None, &out)?;
+    Ok(status)
+}
+
+fn text(rows: &[Row]) -> String {
+    let w = rows.iter().map(|r| r.file.len()).max().unwrap_or(4).max(4);
+    let mut s = format!("{:<w$}  {:>20}  {:>14}  {:>5}  {}\n", "file", "hinf", "peak_rad_s", "iter", "stable");
+    for r in rows {
+        let hinf = r.hinf.map_or("inf".to_string(), |v| num(v, 13));
+        let peak = match (r.hinf, r.peak_rad_s) {
+            (None, _) => "-".to_string(),
+            (Some(_), None) => "inf".to_string(),
+            (Some(_), Some(w)) => num(w, 9),
+        };
+        let stable = match r.unstable_pole {
+            None => "yes".to_string(),
+            Some([re, im]) => format!("no (pole {}{}{}j)", num(re, 6), if im < 0.0 { "-" } else { "+" }, num(im.abs(), 6)),
+        };
+        s += &format!("{:<w$}  {hinf:>20}  {peak:>14}  {:>5}  {stable}\n", r.file, r.iterations);
+    }
+    s
+}

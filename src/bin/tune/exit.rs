@@ -1,0 +1,50 @@
+//! Exit statuses and the error type that carries one.
+
+use std::fmt;
+use std::process::ExitCode;
+
+/// The documented exit statuses of `tune` (README, "Exit codes").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    /// Success (tuned and J_S ≤ 1; every norm computed).
+    Ok = 0,
+    /// Tuned, but the performance requirement is not met (J_S > 1).
+    NotMet = 1,
+    /// Bad input: usage, unreadable or invalid file, unknown requirement.
+    BadInput = 2,
+    /// No feasible, stabilising gains were found.
+    Infeasible = 3,
+    /// A numerical failure or an output file that could not be written.
+    Failure = 4,
+}
+
+impl From<Exit> for ExitCode {
+    fn from(e: Exit) -> ExitCode {
+        ExitCode::from(e as u8)
+    }
+}
+
+/// An error with the exit status it implies.
+#[derive(Debug)]
+pub struct CliError {
+    pub exit: Exit,
+    pub message: String,
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for CliError {}
+
+/// A bad-input error (exit 2).
+pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
+    CliError { exit: Exit::BadInput, message: message.into() }.into()
+}
+
+/// A failure (exit 4).
+pub fn failure(message: impl Into<String>) -> anyhow::Error {
+    CliError { exit: Exit::Failure, message: message.into() }.into()
+}

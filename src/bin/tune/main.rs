@@ -1,0 +1,31 @@
+//! `tune`: the command-line front end of attune. Parses arguments, reads files, prints, and
+//! sets the exit status; every computation is in the library.
+
+mod cli;
+mod cmd_norm;
+mod exit;
+mod fmt;
+mod io;
+mod models;
+
+use clap::Parser;
+use exit::{CliError, Exit};
+use std::process::ExitCode;
+
+fn run() -> anyhow::Result<Exit> {
+    let cli = cli::Cli::parse();
+    match &cli.command {
+        cli::Command::Norm(a) => cmd_norm::run(a),
+    }
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code.into(),
+        Err(e) => {
+            let code = e.downcast_ref::<CliError>().map_or(Exit::Failure, |c| c.exit);
+            eprintln!("error: {e:#}");
+            code.into()
+        }
+    }
+}

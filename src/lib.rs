@@ -1,0 +1,30 @@
+//! # attune
+//!
+//! Structured H∞ tuning of the geometric attitude controllers of multirotor drones, after
+//! Invernizzi, Panza, Riccardi, Lovera & Lovera, *Robust tuning of geometric attitude
+//! controllers for multirotor UAVs*, J. Guidance, Control, and Dynamics 43(7), 2020
+//! ("the paper"; equation numbers below are the paper's).
+//!
+//! The crate computes; it reads no files and prints nothing. The `tune` binary owns I/O.
+//!
+//! * [`linalg`]: Hessenberg/QR kernels with iteration caps,
+//! * [`lti`]: state space, transfer functions, zpk, interconnections, Padé, frequency response,
+//! * [`norm`]: the H∞ norm (Hamiltonian method of Boyd–Balakrishnan/Bruinsma–Steinbuch),
+//! * [`spec`]: the TOML documents (models, requirements, gains).
+//!
+//! ```
+//! use attune::lti::TransferFunction;
+//! use attune::norm::{hinf_norm, HinfOptions};
+//! // ‖1/(s² + 0.2 s + 1)‖∞ = 1/(2ζ√(1−ζ²)) with ζ = 0.1
+//! let g = TransferFunction::new(vec![1.0], vec![1.0, 0.2, 1.0]).unwrap().to_ss();
+//! let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+//! assert!((r.value - 5.025189076).abs() < 1e-8);
+//! ```
+
+pub mod error;
+pub mod linalg;
+pub mod lti;
+pub mod norm;
+pub mod spec;
+
+pub use error::{Error, Result, SpecError};

@@ -1,0 +1,82 @@
+//! Diagonal similarity scaling ("balancing") of a square matrix.
+
+use nalgebra::DMatrix;
+
+/// Returns the diagonal `d` (powers of two) such that `D⁻¹ A D` has rows and columns of
+/// comparable 1-norms, as LAPACK `dgebal` (job = 'S') does. Eigenvalues are unchanged; the
+/// scaling is exact in floating point because the factors are powers of two.
+///
+/// The balanced matrix is `a[(i, j)] * d[j] / d[i]`.
+pub fn balance_scaling(a: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    assert_eq!(n, a.ncols(), "balance_scaling needs a square matrix");
+    let mut d = vec![1.0f64; n];
+    let mut m = a.clone();
+    const RADIX: f64 = 2.0;
+    let sqrdx = RADIX * RADIX;
+    for _sweep in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / RADIX;
+            let mut cc = c;
+            while cc < g {
+                f *= RADIX;
+                cc *= sqrdx;
+            }
+            g = r * RADIX;
+            while cc > g {
+                f /= RADIX;
+                cc /= sqrdx;
+            }
+            if (cc + r) / f < 0.95 * s {
+                done = false;
+                d[i] *= f;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                }
+                for j in 0..n {
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    d
+}
+
+/// Applies the scaling returned by [`balance_scaling`]: returns `D⁻¹ A D`.
+pub fn apply_scaling(a: &DMatrix<f64>, d: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)] * d[j] / d[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balancing_equalises_badly_scaled_matrix() {
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 1e6, 0.0, 1e-6, 1.0, 1e6, 0.0, 1e-6, 1.0]);
+        let d = balance_scaling(&a);
+        let b = apply_scaling(&a, &d);
+        let max = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(max < 10.0, "balanced max entry {max}");
+        for x in &d {
+            assert_eq!(x.log2().fract(), 0.0, "scaling must be a power of two");
+        }
+    }
+}

@@ -1,0 +1,239 @@
+//! SISO transfer functions `num(s)/den(s) · e^{−sτ}`, coefficients in descending powers of `s`.
+
+use super::poly;
+use super::StateSpace;
+use crate::error::{Error, Result};
+use crate::linalg::{self, C64};
+use nalgebra::DMatrix;
+
+/// A proper SISO transfer function with an optional input–output delay.
+///
+/// Coefficients are stored trimmed (no leading zeros) in descending powers of `s`, as MATLAB
+/// and python-control write them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransferFunction {
+    num: Vec<f64>,
+    den: Vec<f64>,
+    delay: f64,
+}
+
+impl TransferFunction {
+    /// Builds `num/den`; rejects an empty or all-zero denominator, non-finite coefficients and
+    /// improper functions (numerator degree above the denominator's).
+    pub fn new(num: Vec<f64>, den: Vec<f64>) -> Result<Self> {
+        if den.is_empty() {
+            return Err(Error::InvalidArgument("denominator is empty".into()));
+        }
+        if num.is_empty() {
+            return Err(Error::InvalidArgument("numerator is empty".into()));
+        }
+        for (name, p) in [("numerator", &num), ("denominator", &den)] {
+            if let Some(x) = p.iter().find(|x| !x.is_finite()) {
+                return Err(Error::NonFinite(format!("{name} coefficient {x}")));
+            }
+        }
+        if den.iter().all(|&x| x == 0.0) {
+            return Err(Error::InvalidArgument("denominator is identically zero".into()));
+        }
+        let num = poly::trim(&num);
+        let den = poly::trim(&den);
+        let nz = num.iter().all(|&x| x == 0.0);
+        if !nz && num.len() > den.len() {
+            return Err(Error::Improper(format!(
+                "numerator degree {} exceeds denominator degree {}",
+                num.len() - 1,
+                den.len() - 1
+            )));
+        }
+        let num = if nz { vec![0.0] } else { num };
+        Ok(TransferFunction { num, den, delay: 0.0 })
+    }
+
+    /// Sets the delay in seconds (finite, ≥ 0).
+    pub fn with_delay(mut self, delay: f64) -> Result<Self> {
+        if !delay.is_finite() {
+            return Err(Error::NonFinite(format!("delay {delay}")));
+        }
+        if delay < 0.0 {
+            return Err(Error::InvalidArgument(format!("delay {delay} s is negative")));
+        }
+        self.delay = delay;
+        Ok(self)
+    }
+
+    /// Numerator coefficients (descending powers).
+    pub fn num(&self) -> &[f64] {
+        &self.num
+    }
+    /// Denominator coefficients (descending powers).
+    pub fn den(&self) -> &[f64] {
+        &self.den
+    }
+    /// Delay in seconds.
+    pub fn delay(&self) -> f64 {
+        self.delay
+    }
+    /// Denominator degree.
+    pub fn order(&self) -> usize {
+        self.den.len() - 1
+    }
+    /// Denominator degree minus numerator degree (the zero function counts as strictly proper).
+    pub fn relative_degree(&self) -> usize {
+        if self.num.iter().all(|&x| x == 0.0) {
+            self.order() + 1
+        } else {
+            self.den.len() - self.num.len()
+        }
+    }
+    /// True when the numerator degree is below the denominator's.
+    pub fn is_strictly_proper(&self) -> bool {
+        self.relative_degree() > 0
+    }
+
+    /// `num(s)/den(s)` at a complex point (delay excluded).
+    pub fn eval_rational(&self, s: C64) -> C64 {
+        poly::eval(&self.num, s) / poly::eval(&self.den, s)
+    }
+
+    /// Frequency response at `omega` rad/s, delay included.
+    pub fn freqresp(&self, omega: f64) -> C64 {
+        self.eval_rational(C64::new(0.0, omega)) * C64::from_polar(1.0, -omega * self.delay)
+    }
+
+    /// Poles (roots of the denominator).
+    pub fn poles(&self) -> Result<Vec<C64>> {
+        Ok(poly::roots(&self.den)?)
+    }
+
+    /// Zeros (roots of the numerator; none for the zero function).
+    pub fn zeros(&self) -> Result<Vec<C64>> {
+        if self.num.iter().all(|&x| x == 0.0) {
+            return Ok(Vec::new());
+        }
+        Ok(poly::roots(&self.num)?)
+    }
+
+    /// Controllable canonical realisation (MATLAB `tf2ss`); the delay becomes an input delay.
+    /// Not balanced: call [`StateSpace::balanced`] when the coefficients span many decades.
+    pub fn to_ss(&self) -> StateSpace {
+        let n = self.order();
+        let lead = self.den[0];
+        let a_coef: Vec<f64> = self.den[1..].iter().map(|x| x / lead).collect();
+        let mut b_coef = vec![0.0; n + 1];
+        let off = n + 1 - self.num.len();
+        for (i, &x) in self.num.iter().enumerate() {
+            b_coef[off + i] = x / lead;
+        }
+        let d0 = b_coef[0];
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            if i == 0 {
+                -a_coef[j]
+            } else if i == j + 1 {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let b = DMatrix::from_fn(n, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
+        let c = DMatrix::from_fn(1, n, |_, j| b_coef[j + 1] - d0 * a_coef[j]);
+        let d = DMatrix::from_element(1, 1, d0);
+        let sys = StateSpace::from_parts(a, b, c, d);
+        sys.with_input_delay(vec![self.delay]).expect("delay validated")
+    }
+
+    /// Transfer function of a SISO state-space model (MATLAB `ss2tf`): the denominator is the
+    /// characteristic polynomial of `A`, the numerator `det(sI − A + BC) − det(sI − A) +
+    /// D det(sI − A)`; leading numerator coefficients that the Markov parameters show to be
+    /// structurally zero are set to zero exactly. The total delay is kept.
+    pub fn from_ss(sys: &StateSpace) -> Result<Self> {
+        if !sys.is_siso() {
+            return Err(Error::Dimension(format!(
+                "transfer function needs a SISO model, this one is {}x{}",
+                sys.outputs(),
+                sys.inputs()
+            )));
+        }
+        let bal = sys.balanced();
+        let n = bal.order();
+        let d = bal.d()[(0, 0)];
+        if n == 0 {
+            return TransferFunction::new(vec![d], vec![1.0])?.with_delay(sys.siso_delay());
+        }
+        let a = bal.a();
+        let b = bal.b();
+        let c = bal.c();
+        let den = poly::from_roots(&linalg::eigenvalues(a)?);
+        let abc = a - b * c;
+        let den_cl = poly::from_roots(&linalg::eigenvalues(&abc)?);
+        let mut num = poly::add(&poly::add(&den_cl, &poly::scale(&den, -1.0)), &poly::scale(&den, d));
+        if d == 0.0 {
+            // Relative degree from the Markov parameters C A^k B.
+            let scale_a = a.norm().max(f64::MIN_POSITIVE);
+            let mut v = b.clone();
+            let (bn, cn) = (b.norm(), c.norm());
+            let mut r = n; // relative degree
+            for k in 0..n {
+                let h = (c * &v)[(0, 0)];
+                if h.abs() > 1e-10 * cn * bn * scale_a.powi(k as i32) {
+                    r = k + 1;
+                    break;
+                }
+                v = a * v;
+            }
+            // num has n+1 coefficients; the first r are zero.
+            for x in num.iter_mut().take(r.min(n + 1)) {
+                *x = 0.0;
+            }
+        }
+        TransferFunction::new(num, den)?.with_delay(sys.siso_delay())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation() {
+        assert!(TransferFunction::new(vec![1.0], vec![]).is_err());
+        assert!(TransferFunction::new(vec![1.0], vec![0.0, 0.0]).is_err());
+        assert!(matches!(TransferFunction::new(vec![1.0, 0.0, 0.0], vec![1.0, 1.0]), Err(Error::Improper(_))));
+        assert!(matches!(TransferFunction::new(vec![f64::NAN], vec![1.0]), Err(Error::NonFinite(_))));
+        let g = TransferFunction::new(vec![0.0, 2.0], vec![0.0, 1.0, 3.0]).unwrap();
+        assert_eq!(g.num(), &[2.0]);
+        assert_eq!(g.den(), &[1.0, 3.0]);
+        assert!(g.with_delay(-0.1).is_err());
+    }
+
+    #[test]
+    fn round_trip_tf_ss_tf() {
+        let g = TransferFunction::new(vec![700.0, 1567.0], vec![0.08, 1.35, 9.07, 59.06])
+            .unwrap()
+            .with_delay(0.005)
+            .unwrap();
+        let s = g.to_ss();
+        assert_eq!(s.input_delay(), &[0.005]);
+        let back = TransferFunction::from_ss(&s).unwrap();
+        let lead = g.den()[0];
+        assert_eq!(back.num().len(), 2);
+        for (x, y) in back.num().iter().zip(g.num()) {
+            assert!((x - y / lead).abs() < 1e-9 * (y / lead).abs(), "{x} vs {y}");
+        }
+        for (x, y) in back.den().iter().zip(g.den()) {
+            assert!((x - y / lead).abs() < 1e-9 * (y / lead).abs().max(1.0), "{x} vs {y}");
+        }
+        assert_eq!(back.delay(), 0.005);
+        for &w in &[0.1, 3.0, 40.0] {
+            assert!((s.freqresp(w)[(0, 0)] - g.freqresp(w)).norm() < 1e-12 * g.freqresp(w).norm());
+        }
+    }
+
+    #[test]
+    fn biproper_feedthrough() {
+        let g = TransferFunction::new(vec![2.0, 3.0, 4.0], vec![1.0, 5.0, 6.0]).unwrap();
+        let s = g.to_ss();
+        assert_eq!(s.d()[(0, 0)], 2.0);
+        let w = 1.7;
+        assert!((s.freqresp(w)[(0, 0)] - g.freqresp(w)).norm() < 1e-13);
+    }
+}

@@ -1,0 +1,515 @@
+//! The H∞ norm of a continuous-time LTI model.
+//!
+//! `‖G‖∞ = sup_ω σ_max(G(jω))` for a stable model, `+∞` otherwise.
+//!
+//! # Algorithm
+//! Boyd & Balakrishnan (1990) showed that `γ` is a singular value of `G(jω)` exactly when
+//! `jω` is an eigenvalue of the Hamiltonian
+//!
+//! ```text
+//! H(γ) = [ A − B R⁻¹ Dᵀ C        −γ B R⁻¹ Bᵀ          ]     R = DᵀD − γ² I
+//!        [ γ Cᵀ S⁻¹ C            −Aᵀ + Cᵀ D R⁻¹ Bᵀ    ]     S = DDᵀ − γ² I
+//! ```
+//!
+//! Bruinsma & Steinbuch (1990) made the bisection quadratically convergent: from a lower bound
+//! `γ_lb`, test `γ = (1 + 2 tol) γ_lb`; the imaginary eigenvalues `jω₁ < … < jω_k` of `H(γ)` bound
+//! the intervals where `σ_max > γ`; evaluating `σ_max` at their midpoints raises `γ_lb`. The method
+//! is the one behind SLICOT `AB13DD`. Two additions make it fast and robust:
+//!
+//! * a good first lower bound: `σ_max` at `ω = 0`, `ω → ∞`, the poles' frequencies and any
+//!   caller-supplied hints, with the best candidates refined by a local Brent search in `ln ω`
+//!   (each evaluation is an `O(n²)` Hessenberg solve). The first Hamiltonian test then usually
+//!   certifies the result, so most norms cost one `2n × 2n` eigenvalue problem;
+//! * the imaginary-axis test scales with the Hamiltonian: an eigenvalue is a crossing candidate
+//!   when `|Re λ| ≤ 100·2n·ε·‖H‖₁ + 10⁻⁸|λ|`. The test is deliberately generous: every candidate
+//!   is verified by evaluating `σ_max` (a spurious candidate costs an evaluation, never a wrong
+//!   answer), while a fixed absolute threshold — python-control's 10⁻⁸, ControlSystems.jl's — can
+//!   miss the close crossings of a lightly damped mode and return a peak that is too low.
+//!
+//! Stability is decided from the eigenvalues of the balanced `A`: a pole with
+//! `Re λ > −100·n·ε·max(‖A‖₁, |λ|)` is unstable or numerically on the imaginary axis, and the norm
+//! is then infinite (a value, reported with the offending pole).
+
+use crate::error::{Error, Result};
+use crate::linalg::hqr::{hqr, DEFAULT_MAX_ITER};
+use crate::linalg::{self, C64};
+use crate::lti::{FreqResponse, StateSpace};
+use crate::norm::refine_peak;
+use nalgebra::DMatrix;
+
+/// Options of [`hinf_norm`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct HinfOptions {
+    /// Relative tolerance on the norm (default `1e-10`): the result `γ` satisfies
+    /// `γ ≤ ‖G‖∞ ≤ (1 + 2·rel_tol)·γ`.
+    pub rel_tol: f64,
+    /// Cap on Hamiltonian eigenvalue problems (default 50).
+    pub max_iter: usize,
+    /// Frequencies (rad/s) where the peak is likely, e.g. the previous peak in an optimisation.
+    pub hints: Vec<f64>,
+}
+
+impl Default for HinfOptions {
+    fn default() -> Self {
+        HinfOptions { rel_tol: 1e-10, max_iter: 50, hints: Vec::new() }
+    }
+}
+
+impl HinfOptions {
+    /// Options with the given relative tolerance (validated: `1e-15 ≤ rel_tol < 1`).
+    pub fn with_rel_tol(rel_tol: f64) -> Result<Self> {
+        if !(1e-15..1.0).contains(&rel_tol) || !rel_tol.is_finite() {
+            return Err(Error::InvalidArgument(format!("H∞ relative tolerance {rel_tol} must be in [1e-15, 1)")));
+        }
+        Ok(HinfOptions { rel_tol, ..Default::default() })
+    }
+}
+
+/// Whether the model is stable, and if not, why.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stability {
+    /// Every pole in the open left half-plane.
+    Stable,
+    /// A pole in the open right half-plane (the rightmost is given).
+    Unstable {
+        /// The rightmost pole.
+        pole: C64,
+    },
+    /// A pole on the imaginary axis, within the numerical tolerance.
+    ImaginaryAxisPole {
+        /// The pole.
+        pole: C64,
+    },
+}
+
+impl Stability {
+    /// True for [`Stability::Stable`].
+    pub fn is_stable(&self) -> bool {
+        matches!(self, Stability::Stable)
+    }
+}
+
+/// The H∞ norm and where it is attained.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HinfNorm {
+    /// The norm (`+∞` unless stable). A value actually attained at [`peak_rad_s`](Self::peak_rad_s).
+    pub value: f64,
+    /// Upper bound certified by the last Hamiltonian test (`+∞` unless stable).
+    pub upper: f64,
+    /// Peak frequency in rad/s; `None` when the supremum is approached as `ω → ∞` (the norm is
+    /// then `σ_max(D)`), for the zero system, or when the norm is infinite.
+    pub peak_rad_s: Option<f64>,
+    /// Number of Hamiltonian eigenvalue problems solved.
+    pub iterations: usize,
+    /// Number of frequency-response evaluations.
+    pub evaluations: usize,
+    /// Stability verdict.
+    pub stability: Stability,
+    /// Poles of the model.
+    pub poles: Vec<C64>,
+    /// Top left singular vector `u` of `G(jω*)` (`G v = σ u`); empty when the norm is infinite.
+    pub u: Vec<C64>,
+    /// Top right singular vector `v` of `G(jω*)`; empty when the norm is infinite.
+    pub v: Vec<C64>,
+}
+
+/// Evaluates `σ_max(G(jω))` on the Hessenberg form, counting evaluations.
+struct Evaluator {
+    fr: FreqResponse,
+    sigma_inf: f64,
+    evaluations: usize,
+}
+
+impl Evaluator {
+    fn sigma(&mut self, omega: f64) -> f64 {
+        self.evaluations += 1;
+        if omega.is_infinite() {
+            return self.sigma_inf;
+        }
+        let s = C64::new(0.0, omega);
+        let v = if self.fr_is_siso() {
+            self.fr.eval_rational_siso(s).norm()
+        } else {
+            crate::lti::sigma_max(&self.fr.eval_rational(s))
+        };
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            v
+        }
+    }
+    fn fr_is_siso(&self) -> bool {
+        self.fr.b.ncols() == 1 && self.fr.c.nrows() == 1
+    }
+}
+
+/// Computes the H∞ norm of `sys` (delays are ignored: they are all-pass).
+pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
+    if !(opts.rel_tol > 0.0 && opts.rel_tol < 1.0) {
+        return Err(Error::InvalidArgument(format!("H∞ relative tolerance {} must be in (0, 1)", opts.rel_tol)));
+    }
+    let n = sys.order();
+    let d = sys.d();
+    let sigma_inf = crate::lti::sigma_max(&d.map(|x| C64::new(x, 0.0)));
+    if n == 0 {
+        let (u, v) = top_singular_vectors(&d.map(|x| C64::new(x, 0.0)));
+        return Ok(HinfNorm {
+            value: sigma_inf,
+            upper: sigma_inf,
+            peak_rad_s: if sigma_inf > 0.0 { Some(0.0) } else { None },
+            iterations: 0,
+            evaluations: 0,
+            stability: Stability::Stable,
+            poles: Vec::new(),
+            u,
+            v,
+        });
+    }
+    let fr = FreqResponse::new(sys);
+    let mut hcopy = fr.h.clone();
+    let poles = hqr(hcopy.as_mut_slice(), n, DEFAULT_MAX_ITER)?;
+    let norm_a = one_norm(&fr.h);
+    // Stability with a tolerance scaled to the matrix.
+    let mut rightmost: Option<C64> = None;
+    for &p in &poles {
+        if rightmost.is_none_or(|r| p.re > r.re) {
+            rightmost = Some(p);
+        }
+    }
+    if let Some(p) = rightmost {
+        let tol = 100.0 * n as f64 * f64::EPSILON * norm_a.max(p.norm());
+        if p.re > tol || p.re >= -tol {
+            let stability =
+                if p.re > tol { Stability::Unstable { pole: p } } else { Stability::ImaginaryAxisPole { pole: p } };
+            return Ok(HinfNorm {
+                value: f64::INFINITY,
+                upper: f64::INFINITY,
+                peak_rad_s: None,
+                iterations: 0,
+                evaluations: 0,
+                stability,
+                poles,
+                u: Vec::new(),
+                v: Vec::new(),
+            });
+        }
+    }
+
+    let mut ev = Evaluator { fr, sigma_inf, evaluations: 0 };
+
+    // --- Initial lower bound -------------------------------------------------------------
+    // (frequency, value, expected relative peak width)
+    let mut cands: Vec<(f64, f64, f64)> = Vec::with_capacity(2 * n + 2 + opts.hints.len());
+    let push = |ev: &mut Evaluator, w: f64, width: f64, cands: &mut Vec<(f64, f64, f64)>| {
+        if w.is_finite() && w >= 0.0 {
+            cands.push((w, ev.sigma(w), width));
+        }
+    };
+    push(&mut ev, 0.0, 1.0, &mut cands);
+    for p in &poles {
+        if p.im >= 0.0 {
+            // A resonance (damping below 1/2) peaks near its damped frequency; a well-damped or
+            // real pole is represented by its natural frequency.
+            let width = (p.re.abs() / p.norm()).max(1e-12);
+            if width < 0.5 {
+                push(&mut ev, p.im, width, &mut cands);
+            } else {
+                push(&mut ev, p.norm(), width.min(1.0), &mut cands);
+            }
+        }
+    }
+    for &h in &opts.hints {
+        push(&mut ev, h, 1e-2, &mut cands);
+    }
+    let mut best = (f64::INFINITY, sigma_inf); // (ω, value); ω = ∞ for the feedthrough
+    for &(w, v, _) in &cands {
+        if v > best.1 {
+            best = (w, v);
+        }
+    }
+    // Refine the best finite, positive candidate; should another peak be higher, the
+    // Hamiltonian test below finds it.
+    let mut order: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].0 > 0.0).collect();
+    order.sort_by(|&i, &j| cands[j].1.partial_cmp(&cands[i].1).unwrap_or(std::cmp::Ordering::Equal));
+    for &i in order.iter().take(1) {
+        let (w0, _, width) = cands[i];
+        let (w, v, _) = refine_peak(|w| ev.sigma(w), w0, width);
+        if v > best.1 {
+            best = (w, v);
+        }
+    }
+    if best.1 == 0.0 {
+        // The response vanishes at every candidate; make sure it vanishes everywhere: a rational
+        // matrix of McMillan degree ≤ n that is zero at n + 1 distinct points is zero.
+        let mut nz = (f64::INFINITY, 0.0);
+        for k in 0..=n {
+            let w = 10f64.powf(-3.0 + 6.0 * k as f64 / n.max(1) as f64) * norm_a.max(1e-300);
+            let v = ev.sigma(w);
+            if v > nz.1 {
+                nz = (w, v);
+            }
+        }
+        if nz.1 == 0.0 {
+            return Ok(HinfNorm {
+                value: 0.0,
+                upper: 0.0,
+                peak_rad_s: None,
+                iterations: 0,
+                evaluations: ev.evaluations,
+                stability: Stability::Stable,
+                poles,
+                u: Vec::new(),
+                v: Vec::new(),
+            });
+        }
+        best = nz;
+    }
+
+    // --- Bruinsma–Steinbuch iteration ----------------------------------------------------
+    let mut iterations = 0;
+    let mut upper = f64::INFINITY;
+    let (bh, ch) = (ev.fr.b.clone(), ev.fr.c.clone());
+    let hh = ev.fr.h.clone();
+    loop {
+        if iterations >= opts.max_iter {
+            break;
+        }
+        let gamma = best.1 * (1.0 + 2.0 * opts.rel_tol);
+        let crossings = imaginary_crossings(&hh, &bh, &ch, d, gamma)?;
+        iterations += 1;
+        if crossings.is_empty() {
+            upper = gamma;
+            break;
+        }
+        // Evaluate at the crossings' midpoints (and the crossings, which costs little).
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(2 * crossings.len());
+        for k in 0..crossings.len() {
+            let w = crossings[k];
+            pts.push((w, (1e-6f64).max(0.0)));
+            if k + 1 < crossings.len() {
+                let w2 = crossings[k + 1];
+                pts.push((0.5 * (w + w2), ((w2 - w) / (w2 + w).max(f64::MIN_POSITIVE)).max(1e-12)));
+            }
+        }
+        let mut step_best = (f64::NAN, f64::NEG_INFINITY, 1.0);
+        for &(w, width) in &pts {
+            let v = ev.sigma(w);
+            if v > step_best.1 {
+                step_best = (w, v, width);
+            }
+        }
+        let (mut w_new, mut v_new) = (step_best.0, step_best.1);
+        if w_new > 0.0 && v_new > best.1 {
+            let (w, v, _) = refine_peak(|w| ev.sigma(w), w_new, step_best.2);
+            if v > v_new {
+                w_new = w;
+                v_new = v;
+            }
+        }
+        if v_new > best.1 * (1.0 + opts.rel_tol) {
+            best = (w_new, v_new);
+        } else {
+            // No candidate interval holds a larger value: the candidates were spurious or the
+            // improvement is within tolerance. The norm is at most gamma.
+            if v_new > best.1 {
+                best = (w_new, v_new);
+            }
+            upper = gamma;
+            break;
+        }
+    }
+    // Report a value computed to machine precision at the peak (plain evaluations lose
+    // accuracy next to lightly damped poles), and prefer ω = 0 for a maximum that is flat there.
+    let mut peak = if best.0.is_infinite() { None } else { Some(best.0) };
+    let mut g = match peak {
+        Some(w) => ev.fr.eval_rational_refined(C64::new(0.0, w)),
+        None => d.map(|x| C64::new(x, 0.0)),
+    };
+    if peak.is_some() {
+        best.1 = crate::lti::sigma_max(&g);
+        ev.evaluations += 1;
+        if cands[0].1 >= best.1 * (1.0 - 1e-6) {
+            let g0 = ev.fr.eval_rational_refined(C64::new(0.0, 0.0));
+            let v0 = crate::lti::sigma_max(&g0);
+            ev.evaluations += 1;
+            if v0 >= best.1 * (1.0 - 1e-13) {
+                peak = Some(0.0);
+                best.1 = best.1.max(v0);
+                g = g0;
+            }
+        }
+        if sigma_inf >= best.1 {
+            peak = None;
+            best.1 = sigma_inf;
+            g = d.map(|x| C64::new(x, 0.0));
+        }
+    }
+    let (u, v) = top_singular_vectors(&g);
+    Ok(HinfNorm {
+        value: best.1,
+        upper: upper.max(best.1),
+        peak_rad_s: peak,
+        iterations,
+        evaluations: ev.evaluations,
+        stability: Stability::Stable,
+        poles,
+        u,
+        v,
+    })
+}
+
+fn one_norm(m: &DMatrix<f64>) -> f64 {
+    (0..m.ncols()).map(|j| m.column(j).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
+}
+
+/// Top singular pair `(u, v)` with `G v = σ u`.
+fn top_singular_vectors(g: &DMatrix<C64>) -> (Vec<C64>, Vec<C64>) {
+    if g.is_empty() {
+        return (Vec::new(), Vec::new());
+    }
+    if g.nrows() == 1 && g.ncols() == 1 {
+        let z = g[(0, 0)];
+        let phase = if z.norm() > 0.0 { z / z.norm() } else { C64::new(1.0, 0.0) };
+        return (vec![phase], vec![C64::new(1.0, 0.0)]);
+    }
+    let svd = g.clone().svd(true, true);
+    let (mut k, mut smax) = (0, -1.0);
+    for (i, &s) in svd.singular_values.iter().enumerate() {
+        if s > smax {
+            smax = s;
+            k = i;
+        }
+    }
+    let u = svd.u.expect("requested").column(k).iter().copied().collect();
+    let v = svd.v_t.expect("requested").row(k).iter().map(|z| z.conj()).collect();
+    (u, v)
+}
+
+/// Positive frequencies `ω ≥ 0` such that `jω` is (a candidate) eigenvalue of `H(γ)`, sorted.
+///
+/// The eigenvalues come from Van Loan's square-reduced method: `μ = λ²`, so `λ = jω` on the
+/// axis means `μ = −ω²` on the negative real axis. The test scales with the Hamiltonian's size
+/// and norm: `|Im μ| ≤ 100·2n·ε·‖H‖² + 2·10⁻⁸|μ|` and `Re μ ≤` the same bound.
+fn imaginary_crossings(
+    h: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    gamma: f64,
+) -> Result<Vec<f64>> {
+    let (a11, mut g, mut q) = hamiltonian_blocks(h, b, c, d, gamma)?;
+    let n = a11.nrows();
+    // Symplectic scaling diag(αI, I/α) to balance the off-diagonal blocks.
+    let (ng, nq) = (one_norm(&g), one_norm(&q));
+    if ng > 0.0 && nq > 0.0 {
+        let alpha2 = (ng / nq).sqrt();
+        g /= alpha2;
+        q *= alpha2;
+    }
+    let norm_h = one_norm(&a11).max(one_norm(&g)).max(one_norm(&q));
+    let mu = linalg::hamiltonian::hamiltonian_squared_eigenvalues(&a11, &g, &q, DEFAULT_MAX_ITER)?;
+    let tol_abs = 100.0 * (2 * n) as f64 * f64::EPSILON * norm_h * norm_h;
+    let mut ws: Vec<f64> = mu
+        .iter()
+        .filter(|z| {
+            let tol = tol_abs + 2e-8 * z.norm();
+            z.im.abs() <= tol && z.re <= tol
+        })
+        .map(|z| (-z.re).max(0.0).sqrt())
+        .collect();
+    ws.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    ws.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * a.abs().max(b.abs()));
+    Ok(ws)
+}
+
+/// The blocks `(A₁₁, G, Q)` of `H(γ) = [A₁₁ G; Q −A₁₁ᵀ]` (see the module documentation).
+fn hamiltonian_blocks(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    gamma: f64,
+) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    let (p, m) = (d.nrows(), d.ncols());
+    let g2 = gamma * gamma;
+    if d.iter().all(|&x| x == 0.0) {
+        // R = −γ² I, S = −γ² I.
+        let bbt = b * b.transpose() / gamma;
+        let ctc = c.transpose() * c / gamma;
+        return Ok((a.clone(), bbt, -ctc));
+    }
+    let r = d.transpose() * d - DMatrix::<f64>::identity(m, m) * g2;
+    let s = d * d.transpose() - DMatrix::<f64>::identity(p, p) * g2;
+    let ri = r.try_inverse().ok_or_else(|| Error::InvalidArgument("H∞: γ equals a singular value of D".into()))?;
+    let si = s.try_inverse().ok_or_else(|| Error::InvalidArgument("H∞: γ equals a singular value of D".into()))?;
+    let brinv = b * &ri;
+    let a11 = a - &brinv * d.transpose() * c;
+    let a12 = -(&brinv * b.transpose()) * gamma;
+    let a21 = c.transpose() * si * c * gamma;
+    // Symmetrise against rounding.
+    let a12 = (&a12 + a12.transpose()) * 0.5;
+    let a21 = (&a21 + a21.transpose()) * 0.5;
+    Ok((a11, a12, a21))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lti::TransferFunction;
+
+    fn second_order(zeta: f64) -> StateSpace {
+        TransferFunction::new(vec![1.0], vec![1.0, 2.0 * zeta, 1.0]).unwrap().to_ss()
+    }
+
+    #[test]
+    fn analytic_second_order() {
+        for &zeta in &[0.1, 0.3, 1e-3, 1e-5, 1e-7] {
+            let r = hinf_norm(&second_order(zeta), &HinfOptions::default()).unwrap();
+            let want = 1.0 / (2.0 * zeta * (1.0f64 - zeta * zeta).sqrt());
+            assert!((r.value - want).abs() <= 1e-10 * want, "zeta {zeta}: {} vs {want}", r.value);
+            let wpk = (1.0 - 2.0 * zeta * zeta).sqrt();
+            assert!((r.peak_rad_s.unwrap() - wpk).abs() < 1e-5, "peak {:?}", r.peak_rad_s);
+        }
+        for &zeta in &[0.75, 1.0, 3.0] {
+            let r = hinf_norm(&second_order(zeta), &HinfOptions::default()).unwrap();
+            assert!((r.value - 1.0).abs() < 1e-12, "zeta {zeta}: {}", r.value);
+            assert_eq!(r.peak_rad_s, Some(0.0));
+        }
+    }
+
+    #[test]
+    fn unstable_and_axis_poles_are_infinite() {
+        let g = TransferFunction::new(vec![1.0], vec![1.0, -1.0]).unwrap().to_ss();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert!(r.value.is_infinite());
+        assert!(matches!(r.stability, Stability::Unstable { pole } if (pole.re - 1.0).abs() < 1e-12));
+        let g = TransferFunction::new(vec![1.0], vec![1.0, 0.0, 1.0]).unwrap().to_ss();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert!(r.value.is_infinite());
+        assert!(matches!(r.stability, Stability::ImaginaryAxisPole { .. }));
+        let g = TransferFunction::new(vec![1.0], vec![1.0, 0.0]).unwrap().to_ss();
+        assert!(hinf_norm(&g, &HinfOptions::default()).unwrap().value.is_infinite());
+    }
+
+    #[test]
+    fn static_gain_and_feedthrough() {
+        let g = StateSpace::gain(DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 0.0, -4.0])).unwrap();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert!((r.value - 4.0).abs() < 1e-14);
+        // (s + 2)/(s + 1): maximum 2 at ω = 0; (s + 1)/(s + 2): supremum 1 as ω → ∞.
+        let g = TransferFunction::new(vec![1.0, 2.0], vec![1.0, 1.0]).unwrap().to_ss();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert!((r.value - 2.0).abs() < 1e-12 && r.peak_rad_s == Some(0.0));
+        let g = TransferFunction::new(vec![1.0, 1.0], vec![1.0, 2.0]).unwrap().to_ss();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert!((r.value - 1.0).abs() < 1e-12 && r.peak_rad_s.is_none(), "{r:?}");
+    }
+
+    #[test]
+    fn zero_system() {
+        let g = StateSpace::siso(&[-1.0], &[1.0], &[0.0], 0.0).unwrap();
+        let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
+        assert_eq!(r.value, 0.0);
+        assert_eq!(r.peak_rad_s, None);
+    }
+}

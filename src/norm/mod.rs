@@ -1,0 +1,7 @@
+//! System norms.
+
+pub mod hinf;
+mod peak;
+
+pub use hinf::{hinf_norm, HinfNorm, HinfOptions, Stability};
+pub use peak::refine_peak;

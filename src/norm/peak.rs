@@ -1,0 +1,147 @@
+//! Local maximisation of a gain curve `f(ω)` in `u = ln ω` (bracketing, then Brent's method).
+
+/// Refines a local maximum of `f` near `omega0 > 0`.
+///
+/// `width` is the relative width of the peak to expect (for a resonance, its damping ratio);
+/// the bracket starts at `ω₀·e^{±width}` and grows until it encloses a maximum. Brent's
+/// parabolic/golden-section search then shrinks it to a tolerance proportional to that width,
+/// so that the value is accurate to machine precision even for very sharp peaks. Returns
+/// `(ω, f(ω), evaluations)`; when the climb runs to `ω → 0` or `ω → ∞` it returns the best point
+/// seen.
+pub fn refine_peak(mut f: impl FnMut(f64) -> f64, omega0: f64, width: f64) -> (f64, f64, usize) {
+    let mut evals = 0usize;
+    let mut g = |u: f64| {
+        evals += 1;
+        let v = f(u.exp());
+        if v.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            v
+        }
+    };
+    let h0 = width.clamp(1e-12, 1.0);
+    let u0 = omega0.ln();
+    let f0 = g(u0);
+    let (mut a, mut b, mut c) = (u0 - h0, u0, u0 + h0);
+    let (mut fa, mut fb, mut fc) = (g(a), f0, g(c));
+    // Climb until fb >= fa and fb >= fc.
+    let mut h = h0;
+    let mut steps = 0;
+    while !(fb >= fa && fb >= fc) {
+        steps += 1;
+        if steps > 80 || b.abs() > 700.0 {
+            let (bu, bf) = [(a, fa), (b, fb), (c, fc)].into_iter().fold((b, fb), |m, x| if x.1 > m.1 { x } else { m });
+            return (bu.exp(), bf, evals);
+        }
+        h *= 2.0;
+        if fc > fa {
+            a = b;
+            fa = fb;
+            b = c;
+            fb = fc;
+            c = b + h;
+            fc = g(c);
+        } else {
+            c = b;
+            fc = fb;
+            b = a;
+            fb = fa;
+            a = b - h;
+            fa = g(a);
+        }
+    }
+    let tol = 1e-8 * (c - a);
+    let (u, v) = brent_max(&mut g, a, b, c, fb, tol);
+    (u.exp(), v, evals)
+}
+
+/// Brent's method (Numerical Recipes `brent`, for a maximum) on the bracket `a < b < c`.
+fn brent_max(g: &mut impl FnMut(f64) -> f64, a: f64, b: f64, c: f64, fb: f64, tol_abs: f64) -> (f64, f64) {
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let (mut lo, mut hi) = (a.min(c), a.max(c));
+    let (mut x, mut w, mut v) = (b, b, b);
+    // Work with -f so that the textbook minimisation applies.
+    let (mut fx, mut fw, mut fv) = (-fb, -fb, -fb);
+    let mut d: f64 = 0.0;
+    let mut e: f64 = 0.0;
+    for _ in 0..200 {
+        let xm = 0.5 * (lo + hi);
+        let tol1 = 1e-12 * x.abs() + tol_abs;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (hi - lo) {
+            break;
+        }
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let etemp = e;
+            e = d;
+            if p.abs() >= (0.5 * q * etemp).abs() || p <= q * (lo - x) || p >= q * (hi - x) {
+                e = if x >= xm { lo - x } else { hi - x };
+                d = CGOLD * e;
+            } else {
+                d = p / q;
+                let u = x + d;
+                if u - lo < tol2 || hi - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+            }
+        } else {
+            e = if x >= xm { lo - x } else { hi - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let fu = -g(u);
+        if fu <= fx {
+            if u >= x {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            v = w;
+            w = x;
+            x = u;
+            fv = fw;
+            fw = fx;
+            fx = fu;
+        } else {
+            if u < x {
+                lo = u;
+            } else {
+                hi = u;
+            }
+            if fu <= fw || w == x {
+                v = w;
+                w = u;
+                fv = fw;
+                fw = fu;
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    (x, -fx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sharp_resonance_peak_value_to_machine_precision() {
+        for &zeta in &[0.3, 1e-2, 1e-4, 1e-6] {
+            let f = |w: f64| 1.0 / ((1.0 - w * w).powi(2) + (2.0 * zeta * w).powi(2)).sqrt();
+            let want = 1.0 / (2.0 * zeta * (1.0f64 - zeta * zeta).sqrt());
+            let (w, v, _) = refine_peak(f, 1.0 + 3.0 * zeta, zeta);
+            assert!((v - want).abs() <= 1e-13 * want, "zeta {zeta}: {v} vs {want}");
+            assert!((w - (1.0 - 2.0 * zeta * zeta).sqrt()).abs() < 1e-6 * zeta.max(1e-3));
+        }
+    }
+}

@@ -1,0 +1,388 @@
+//! Model files: one LTI model per file, as `[tf]`, `[ss]` or `[zpk]`.
+//!
+//! ```toml
+//! name = "pitch"            # optional
+//! axis = "pitch"            # optional: roll, pitch or yaw
+//! [tf]                      # or [ss] with a, b, c, d as arrays of rows, or [zpk]
+//! num = [700.0, 1567.0]     # descending powers of s
+//! den = [0.08, 1.35, 9.07, 59.06]
+//! delay = 0.005             # seconds, optional, >= 0
+//! ```
+
+use super::{finite, parse_toml, positive};
+use crate::error::{Error, SpecError};
+use crate::linalg::C64;
+use crate::lti::{StateSpace, TransferFunction, Zpk};
+use nalgebra::DMatrix;
+use serde::Deserialize;
+
+/// Which body axis a single-axis model describes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// Body axis 1.
+    Roll,
+    /// Body axis 2.
+    Pitch,
+    /// Body axis 3.
+    Yaw,
+}
+
+impl Axis {
+    /// All axes in body order.
+    pub const ALL: [Axis; 3] = [Axis::Roll, Axis::Pitch, Axis::Yaw];
+    /// 0, 1, 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::Roll => 0,
+            Axis::Pitch => 1,
+            Axis::Yaw => 2,
+        }
+    }
+    /// `roll`, `pitch`, `yaw`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::Roll => "roll",
+            Axis::Pitch => "pitch",
+            Axis::Yaw => "yaw",
+        }
+    }
+}
+
+/// What the model's input is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InputKind {
+    /// The autopilot's normalised moment command (PX4: −1 … 1), the default.
+    Normalized,
+    /// A physical torque in N·m; `nm_per_unit` is the torque that a normalised command of 1
+    /// produces (needed to export gains to an autopilot that takes normalised commands).
+    Torque {
+        /// N·m per unit of normalised command, when known.
+        nm_per_unit: Option<f64>,
+    },
+}
+
+/// The LTI part of a model, in the form it was given.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LtiModel {
+    /// `[tf]`.
+    Tf(TransferFunction),
+    /// `[ss]`.
+    Ss(StateSpace),
+    /// `[zpk]` (kept with its transfer function).
+    Zpk(Zpk, TransferFunction),
+}
+
+impl LtiModel {
+    /// State-space form (delays kept).
+    pub fn to_ss(&self) -> StateSpace {
+        match self {
+            LtiModel::Tf(g) | LtiModel::Zpk(_, g) => g.to_ss(),
+            LtiModel::Ss(s) => s.clone(),
+        }
+    }
+    /// Transfer-function form (SISO only).
+    pub fn to_tf(&self) -> crate::Result<TransferFunction> {
+        match self {
+            LtiModel::Tf(g) | LtiModel::Zpk(_, g) => Ok(g.clone()),
+            LtiModel::Ss(s) => TransferFunction::from_ss(s),
+        }
+    }
+    /// `tf`, `ss` or `zpk`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            LtiModel::Tf(_) => "tf",
+            LtiModel::Ss(_) => "ss",
+            LtiModel::Zpk(..) => "zpk",
+        }
+    }
+}
+
+/// A parsed and validated model file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// Optional display name.
+    pub name: Option<String>,
+    /// Optional axis.
+    pub axis: Option<Axis>,
+    /// What the input is.
+    pub input: InputKind,
+    /// The dynamics.
+    pub lti: LtiModel,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelDoc {
+    name: Option<String>,
+    axis: Option<Axis>,
+    input: Option<String>,
+    torque_nm_per_unit: Option<f64>,
+    tf: Option<TfDoc>,
+    ss: Option<SsDoc>,
+    zpk: Option<ZpkDoc>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TfDoc {
+    num: Option<Vec<f64>>,
+    den: Option<Vec<f64>>,
+    delay: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SsDoc {
+    a: Option<Vec<Vec<f64>>>,
+    b: Option<Vec<Vec<f64>>>,
+    c: Option<Vec<Vec<f64>>>,
+    d: Option<Vec<Vec<f64>>>,
+    delay: Option<f64>,
+    input_delay: Option<Vec<f64>>,
+    output_delay: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Root {
+    Real(f64),
+    Complex([f64; 2]),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ZpkDoc {
+    zeros: Option<Vec<Root>>,
+    poles: Option<Vec<Root>>,
+    gain: Option<f64>,
+    delay: Option<f64>,
+}
+
+fn lti_err(key: &str, e: Error) -> SpecError {
+    let reason = match e {
+        Error::NonFinite(m) | Error::Improper(m) | Error::InvalidArgument(m) | Error::Dimension(m) => m,
+        other => other.to_string(),
+    };
+    SpecError::new(key, reason)
+}
+
+fn delay_of(key: &str, d: Option<f64>) -> Result<f64, SpecError> {
+    let t = finite(key, d.unwrap_or(0.0))?;
+    if t < 0.0 {
+        return Err(SpecError::new(key, format!("delay {t} s is negative; a delay must be >= 0")));
+    }
+    Ok(t)
+}
+
+fn coefficients(key: &str, v: Option<Vec<f64>>) -> Result<Vec<f64>, SpecError> {
+    let v = v.ok_or_else(|| SpecError::new(key, "missing"))?;
+    if v.is_empty() {
+        return Err(SpecError::new(key, "is empty"));
+    }
+    for (i, &x) in v.iter().enumerate() {
+        finite(&format!("{key}[{i}]"), x)?;
+    }
+    Ok(v)
+}
+
+fn matrix(key: &str, rows: Option<Vec<Vec<f64>>>, shape: Option<(usize, usize)>) -> Result<DMatrix<f64>, SpecError> {
+    let rows = rows.ok_or_else(|| SpecError::new(key, "missing (an array of rows)"))?;
+    let nr = rows.len();
+    let nc = rows.first().map_or(0, |r| r.len());
+    for (i, r) in rows.iter().enumerate() {
+        if r.len() != nc {
+            return Err(SpecError::new(
+                format!("{key}[{i}]"),
+                format!("row has {} entries, row 0 has {nc} (ragged matrix)", r.len()),
+            ));
+        }
+        for (j, &x) in r.iter().enumerate() {
+            finite(&format!("{key}[{i}][{j}]"), x)?;
+        }
+    }
+    // An empty matrix written as [] takes its shape from the others.
+    if nr == 0 || nc == 0 {
+        if let Some((r, c)) = shape {
+            if r == 0 || c == 0 {
+                return Ok(DMatrix::zeros(r, c));
+            }
+            return Err(SpecError::new(key, format!("is empty, expected {r}x{c}")));
+        }
+    }
+    if let Some((r, c)) = shape {
+        if (nr, nc) != (r, c) {
+            return Err(SpecError::new(key, format!("is {nr}x{nc}, expected {r}x{c}")));
+        }
+    }
+    Ok(DMatrix::from_fn(nr, nc, |i, j| rows[i][j]))
+}
+
+fn roots(key: &str, v: Option<Vec<Root>>, required: bool) -> Result<Vec<C64>, SpecError> {
+    let v = match v {
+        Some(v) => v,
+        None if required => return Err(SpecError::new(key, "missing")),
+        None => Vec::new(),
+    };
+    v.into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let z = match r {
+                Root::Real(x) => C64::new(x, 0.0),
+                Root::Complex([re, im]) => C64::new(re, im),
+            };
+            finite(&format!("{key}[{i}]"), z.re)?;
+            finite(&format!("{key}[{i}]"), z.im)?;
+            Ok(z)
+        })
+        .collect()
+}
+
+impl Model {
+    /// Parses and validates a model document.
+    pub fn parse(text: &str) -> Result<Model, SpecError> {
+        let doc: ModelDoc = parse_toml(text)?;
+        let given: Vec<&str> = [("tf", doc.tf.is_some()), ("ss", doc.ss.is_some()), ("zpk", doc.zpk.is_some())]
+            .into_iter()
+            .filter(|x| x.1)
+            .map(|x| x.0)
+            .collect();
+        if given.len() != 1 {
+            let reason = if given.is_empty() {
+                "no model: give exactly one of [tf], [ss], [zpk]".to_string()
+            } else {
+                format!("several models ([{}]): give exactly one of [tf], [ss], [zpk]", given.join("], ["))
+            };
+            return Err(SpecError::new("", reason));
+        }
+        let input = match doc.input.as_deref() {
+            None | Some("normalized") | Some("normalised") => {
+                if doc.torque_nm_per_unit.is_some() {
+                    return Err(SpecError::new("torque_nm_per_unit", "only meaningful with input = \"torque\""));
+                }
+                InputKind::Normalized
+            }
+            Some("torque") => InputKind::Torque {
+                nm_per_unit: doc.torque_nm_per_unit.map(|x| positive("torque_nm_per_unit", x)).transpose()?,
+            },
+            Some(other) => {
+                return Err(SpecError::new(
+                    "input",
+                    format!("unknown input kind `{other}`: use \"normalized\" or \"torque\""),
+                ))
+            }
+        };
+        let lti = if let Some(tf) = doc.tf {
+            let num = coefficients("tf.num", tf.num)?;
+            let den = coefficients("tf.den", tf.den)?;
+            if den.iter().all(|&x| x == 0.0) {
+                return Err(SpecError::new("tf.den", "all coefficients are zero"));
+            }
+            let delay = delay_of("tf.delay", tf.delay)?;
+            let g = TransferFunction::new(num, den).map_err(|e| lti_err("tf.num", e))?;
+            LtiModel::Tf(g.with_delay(delay).map_err(|e| lti_err("tf.delay", e))?)
+        } else if let Some(ss) = doc.ss {
+            let a = matrix("ss.a", ss.a, None)?;
+            if a.nrows() != a.ncols() {
+                return Err(SpecError::new("ss.a", format!("is {}x{}, must be square", a.nrows(), a.ncols())));
+            }
+            let n = a.nrows();
+            let b = matrix("ss.b", ss.b, None)?;
+            let m = b.ncols();
+            if b.nrows() != n {
+                return Err(SpecError::new("ss.b", format!("has {} rows, a has {n}", b.nrows())));
+            }
+            let c = matrix("ss.c", ss.c, None)?;
+            let p = c.nrows();
+            if c.ncols() != n {
+                return Err(SpecError::new("ss.c", format!("has {} columns, a has {n}", c.ncols())));
+            }
+            let d = match ss.d {
+                Some(d) => matrix("ss.d", Some(d), Some((p, m)))?,
+                None => DMatrix::zeros(p, m),
+            };
+            let mut sys = StateSpace::new(a, b, c, d).map_err(|e| lti_err("ss", e))?;
+            if ss.delay.is_some() && ss.input_delay.is_some() {
+                return Err(SpecError::new("ss.delay", "give either delay or input_delay, not both"));
+            }
+            if let Some(t) = ss.delay {
+                let t = delay_of("ss.delay", Some(t))?;
+                sys = sys.with_input_delay(vec![t; m]).map_err(|e| lti_err("ss.delay", e))?;
+            }
+            if let Some(v) = ss.input_delay {
+                for (i, &t) in v.iter().enumerate() {
+                    delay_of(&format!("ss.input_delay[{i}]"), Some(t))?;
+                }
+                sys = sys.with_input_delay(v).map_err(|e| lti_err("ss.input_delay", e))?;
+            }
+            if let Some(v) = ss.output_delay {
+                for (i, &t) in v.iter().enumerate() {
+                    delay_of(&format!("ss.output_delay[{i}]"), Some(t))?;
+                }
+                sys = sys.with_output_delay(v).map_err(|e| lti_err("ss.output_delay", e))?;
+            }
+            LtiModel::Ss(sys)
+        } else {
+            let z = doc.zpk.expect("checked above");
+            let zeros = roots("zpk.zeros", z.zeros, false)?;
+            let poles = roots("zpk.poles", z.poles, true)?;
+            let gain = finite("zpk.gain", z.gain.ok_or_else(|| SpecError::new("zpk.gain", "missing"))?)?;
+            let delay = delay_of("zpk.delay", z.delay)?;
+            let zpk = Zpk { zeros, poles, gain, delay };
+            let g = zpk.to_tf().map_err(|e| lti_err("zpk", e))?;
+            LtiModel::Zpk(zpk, g)
+        };
+        Ok(Model { name: doc.name, axis: doc.axis, input, lti })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> SpecError {
+        Model::parse(text).unwrap_err()
+    }
+
+    #[test]
+    fn parses_the_three_forms() {
+        let m =
+            Model::parse("name = \"p\"\n[tf]\nnum = [700.0, 1567.0]\nden = [0.08, 1.35, 9.07, 59.06]\ndelay = 0.005\n")
+                .unwrap();
+        assert_eq!(m.lti.kind(), "tf");
+        let m = Model::parse("[ss]\na = [[-1.0]]\nb = [[1.0]]\nc = [[2.0]]\nd = [[0.0]]\n").unwrap();
+        assert_eq!(m.lti.to_ss().order(), 1);
+        let m = Model::parse("[zpk]\nzeros = [-2.0]\npoles = [[-1.0, 2.0], [-1.0, -2.0], -5.0]\ngain = 3.0\n").unwrap();
+        assert_eq!(m.lti.to_tf().unwrap().order(), 3);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = err("[tf]\nnmu = [1.0]\nden = [1.0, 1.0]\n");
+        assert!(e.reason.contains("unknown field `nmu`"), "{e}");
+        assert_eq!(e.key, "tf.nmu");
+        let e = err("[tf]\nnum = [1.0]\nden = []\n");
+        assert_eq!((e.key.as_str(), e.reason.as_str()), ("tf.den", "is empty"));
+        let e = err("[tf]\nnum = [1.0]\n");
+        assert_eq!(e.key, "tf.den");
+        let e = err("[tf]\nnum = [1.0]\nden = [0.0, 0.0]\n");
+        assert!(e.reason.contains("zero"));
+        let e = err("[tf]\nnum = [1.0, 2.0, 3.0]\nden = [1.0, 1.0]\n");
+        assert!(e.reason.contains("exceeds"), "{e}");
+        let e = err("[tf]\nnum = [nan]\nden = [1.0, 1.0]\n");
+        assert_eq!(e.key, "tf.num[0]");
+        let e = err("[tf]\nnum = [1.0]\nden = [1.0, 1.0]\ndelay = -0.1\n");
+        assert!(e.key == "tf.delay" && e.reason.contains("negative"));
+        let e = err("[ss]\na = [[1.0, 2.0], [3.0]]\nb = [[1.0], [1.0]]\nc = [[1.0, 1.0]]\n");
+        assert!(e.key == "ss.a[1]" && e.reason.contains("ragged"), "{e}");
+        let e = err("[ss]\na = [[1.0]]\nb = [[1.0], [2.0]]\nc = [[1.0]]\n");
+        assert_eq!(e.key, "ss.b");
+        let e = err("[tf]\nnum = [1.0]\nden = [1.0]\n[ss]\na = [[1.0]]\nb = [[1.0]]\nc = [[1.0]]\n");
+        assert!(e.reason.contains("exactly one"));
+        let e = err("[tf\nnum = 1");
+        assert!(e.reason.contains("line"), "{e}");
+        let e = err("[tf]\nnum = \"x\"\nden = [1.0]\n");
+        assert_eq!(e.key, "tf.num");
+        assert!(!e.to_string().contains('\n'));
+    }
+}

@@ -1,0 +1,79 @@
+//! `tune norm` through the real binary.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn tune() -> Command {
+    Command::cargo_bin("tune").unwrap()
+}
+
+#[test]
+fn text_output_and_exit_zero() {
+    tune()
+        .args(["norm", "tests/data/second_order.toml"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("5.02518907").and(predicate::str::contains("yes")));
+}
+
+#[test]
+fn json_keys_and_values() {
+    let out = tune().args(["norm", "--format", "json", "tests/data/second_order.toml", "tests/data/unstable.toml"]).output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for key in ["file", "hinf", "peak_rad_s", "stable", "iterations"] {
+        assert!(rows[0].get(key).is_some(), "missing key {key}");
+    }
+    // ‖1/(s²+2ζs+1)‖∞ = 1/(2ζ√(1−ζ²)) at ω = √(1−2ζ²), ζ = 0.1 (delay ignored: all-pass).
+    let h = rows[0]["hinf"].as_f64().unwrap();
+    assert!((h - 5.025189076296061).abs() < 1e-9, "{h}");
+    assert!((rows[0]["peak_rad_s"].as_f64().unwrap() - 0.98f64.sqrt()).abs() < 1e-6);
+    assert_eq!(rows[1]["hinf"], serde_json::Value::Null);
+    assert_eq!(rows[1]["stable"], false);
+    assert_eq!(rows[1]["peak_rad_s"], serde_json::Value::Null);
+}
+
+#[test]
+fn a_bad_file_does_not_stop_the_others() {
+    let out = tune().args(["norm", "--format", "json", "tests/data/bad/empty_den.toml", "tests/data/zpk.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 1);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("tests/data/bad/empty_den.toml") && err.contains("tf.den"), "{err}");
+}
+
+#[test]
+fn every_kind_of_bad_input_is_one_line_naming_file_and_key() {
+    let cases = [
+        ("missing_den", "tf.den", "missing"),
+        ("empty_den", "tf.den", "empty"),
+        ("zero_den", "tf.den", "zero"),
+        ("nan_num", "tf.num[0]", "finite"),
+        ("inf_den", "tf.den[1]", "finite"),
+        ("negative_delay", "tf.delay", "negative"),
+        ("ragged", "ss.a[1]", "ragged"),
+        ("mismatched", "ss.b", "rows"),
+        ("improper", "tf.num", "exceeds"),
+        ("unknown_key", "tf.delya", "unknown field"),
+        ("malformed", "", "line"),
+        ("no_model", "", "exactly one"),
+    ];
+    for (file, key, reason) in cases {
+        let path = format!("tests/data/bad/{file}.toml");
+        let out = tune().args(["norm", &path]).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{file}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{file}: {err}");
+        assert!(err.contains(&path), "{file}: {err}");
+        assert!(err.contains(key), "{file}: expected key {key} in {err}");
+        assert!(err.contains(reason), "{file}: expected '{reason}' in {err}");
+    }
+}
+
+#[test]
+fn unreadable_file() {
+    tune().args(["norm", "no/such/file.toml"]).assert().code(2).stderr(predicate::str::contains("no/such/file.toml: cannot read"));
+}

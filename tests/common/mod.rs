@@ -1,0 +1,41 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use attune::lti::StateSpace;
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+
+/// A random stable model: modal blocks (damping `zmin`–0.9, frequencies 0.1–100 rad/s) in random
+/// well-conditioned coordinates, random B, C and, when `with_d`, D.
+pub fn random_stable(n: usize, m: usize, p: usize, zmin: f64, with_d: bool, seed: u64) -> StateSpace {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut a = DMatrix::zeros(n, n);
+    let mut k = 0;
+    while k < n {
+        let w = 10f64.powf(rng.random_range(-1.0..2.0));
+        if k + 1 < n && rng.random_bool(0.7) {
+            let z: f64 = 10f64.powf(rng.random_range(zmin.log10()..0.9f64.log10()));
+            let (re, im) = (-z * w, w * (1.0 - z * z).sqrt());
+            a[(k, k)] = re;
+            a[(k + 1, k + 1)] = re;
+            a[(k, k + 1)] = im;
+            a[(k + 1, k)] = -im;
+            k += 2;
+        } else {
+            a[(k, k)] = -w;
+            k += 1;
+        }
+    }
+    let t = random_transform(n, 0.3, &mut rng);
+    let ti = t.clone().try_inverse().unwrap();
+    let a = &t * a * &ti;
+    let b = DMatrix::from_fn(n, m, |_, _| rng.random::<f64>() - 0.5);
+    let c = DMatrix::from_fn(p, n, |_, _| rng.random::<f64>() - 0.5);
+    let d = if with_d { DMatrix::from_fn(p, m, |_, _| rng.random::<f64>() - 0.5) } else { DMatrix::zeros(p, m) };
+    StateSpace::new(a, b, c, d).unwrap()
+}
+
+/// `I + spread·(U − ½)`: a random, well-conditioned change of coordinates.
+pub fn random_transform(n: usize, spread: f64, rng: &mut impl Rng) -> DMatrix<f64> {
+    DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 } + spread * (rng.random::<f64>() - 0.5))
+}
