@@ -21,10 +21,14 @@
 //! assert!((r.value - 5.025189076).abs() < 1e-8);
 //! ```
 
+pub mod arch;
 pub mod error;
 pub mod linalg;
+pub mod metrics;
 pub mod lti;
 pub mod norm;
 pub mod spec;
+pub mod tuning;
+pub mod weights;
 
 pub use error::{Error, Result, SpecError};

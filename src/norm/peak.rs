@@ -8,7 +8,12 @@
 /// so that the value is accurate to machine precision even for very sharp peaks. Returns
 /// `(ω, f(ω), evaluations)`; when the climb runs to `ω → 0` or `ω → ∞` it returns the best point
 /// seen.
-pub fn refine_peak(mut f: impl FnMut(f64) -> f64, omega0: f64, width: f64) -> (f64, f64, usize) {
+pub fn refine_peak(f: impl FnMut(f64) -> f64, omega0: f64, width: f64) -> (f64, f64, usize) {
+    refine_peak_tol(f, omega0, width, 1e-8)
+}
+
+/// [`refine_peak`] with the final bracket `rel_tol` times the initial one.
+pub fn refine_peak_tol(mut f: impl FnMut(f64) -> f64, omega0: f64, width: f64, rel_tol: f64) -> (f64, f64, usize) {
     let mut evals = 0usize;
     let mut g = |u: f64| {
         evals += 1;
@@ -50,7 +55,7 @@ pub fn refine_peak(mut f: impl FnMut(f64) -> f64, omega0: f64, width: f64) -> (f
             fa = g(a);
         }
     }
-    let tol = 1e-8 * (c - a);
+    let tol = rel_tol * (c - a);
     let (u, v) = brent_max(&mut g, a, b, c, fb, tol);
     (u.exp(), v, evals)
 }

@@ -4,8 +4,10 @@
 //! the key and the reason on one line; unknown keys are errors, so a typo is never ignored.
 
 pub mod model;
+pub mod requirement;
 
 pub use model::{Axis, InputKind, LtiModel, Model};
+pub use requirement::{Requirement, SensitivitySpec};
 
 use crate::error::SpecError;
 use serde::de::DeserializeOwned;

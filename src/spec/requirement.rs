@@ -1,0 +1,195 @@
+//! Requirement files: the weights `W_S` (eq 52) and `W_R` (eq 53).
+//!
+//! ```toml
+//! name = "hbw"
+//! [sensitivity]   # from bounds (drb, hf_db, lf_db), or directly (k, p, z)
+//! drb = 9.0
+//! hf_db = 8.0
+//! lf_db = -40.0
+//! [control]
+//! k = 0.2
+//! p = 23.26
+//! z = 1e-4
+//! ```
+
+use super::{finite, parse_toml};
+use crate::error::{Error, SpecError};
+use crate::weights::Weight;
+use serde::{Deserialize, Serialize};
+
+/// How `W_S` was specified.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum SensitivitySpec {
+    /// From the bounds of §VII.C.
+    Bounds {
+        /// Disturbance-rejection bandwidth, rad/s.
+        drb: f64,
+        /// `|W_S⁻¹(j∞)|` in dB.
+        hf_db: f64,
+        /// `|W_S⁻¹(0)|` in dB.
+        lf_db: f64,
+    },
+    /// Given directly.
+    Direct,
+}
+
+/// A validated requirement set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Requirement {
+    /// Name (file stem when the file has none).
+    pub name: String,
+    /// The sensitivity weight `W_S`.
+    pub ws: Weight,
+    /// The control-sensitivity weight `W_R`.
+    pub wr: Weight,
+    /// How `W_S` was given.
+    pub sensitivity: SensitivitySpec,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Doc {
+    name: Option<String>,
+    sensitivity: Option<SensDoc>,
+    control: Option<WeightDoc>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensDoc {
+    drb: Option<f64>,
+    hf_db: Option<f64>,
+    lf_db: Option<f64>,
+    k: Option<f64>,
+    p: Option<f64>,
+    z: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WeightDoc {
+    k: Option<f64>,
+    p: Option<f64>,
+    z: Option<f64>,
+}
+
+fn weight(table: &str, k: Option<f64>, p: Option<f64>, z: Option<f64>) -> Result<Weight, SpecError> {
+    let get = |key: &str, v: Option<f64>| -> Result<f64, SpecError> {
+        let full = format!("{table}.{key}");
+        let v = finite(&full, v.ok_or_else(|| SpecError::new(&full, "missing"))?)?;
+        if v <= 0.0 {
+            let what = if key == "k" { "a negative or zero weight gain" } else { "a non-positive frequency" };
+            return Err(SpecError::new(&full, format!("{v} is {what}; it must be > 0")));
+        }
+        Ok(v)
+    };
+    let (k, p, z) = (get("k", k)?, get("p", p)?, get("z", z)?);
+    Weight::new(k, p, z).map_err(|e| SpecError::new(table, e.to_string()))
+}
+
+/// Names of the requirement sets shipped in `configs/` and built into the library.
+pub const BUILTIN: [&str; 2] = ["hbw", "lbw"];
+
+impl Requirement {
+    /// Parses a requirement document; `default_name` is used when it has no `name`.
+    pub fn parse(text: &str, default_name: &str) -> Result<Requirement, SpecError> {
+        let doc: Doc = parse_toml(text)?;
+        let s = doc.sensitivity.ok_or_else(|| SpecError::new("sensitivity", "missing table [sensitivity]"))?;
+        let bounds = s.drb.is_some() || s.hf_db.is_some() || s.lf_db.is_some();
+        let direct = s.k.is_some() || s.p.is_some() || s.z.is_some();
+        let (ws, sensitivity) = match (bounds, direct) {
+            (true, true) => {
+                return Err(SpecError::new(
+                    "sensitivity",
+                    "give either drb, hf_db, lf_db (bounds) or k, p, z (the weight), not both",
+                ))
+            }
+            (false, false) => {
+                return Err(SpecError::new("sensitivity", "empty: give drb, hf_db, lf_db or k, p, z"));
+            }
+            (true, false) => {
+                let need = |key: &str, v: Option<f64>| -> Result<f64, SpecError> {
+                    let full = format!("sensitivity.{key}");
+                    finite(&full, v.ok_or_else(|| SpecError::new(&full, "missing"))?)
+                };
+                let drb = need("drb", s.drb)?;
+                let hf_db = need("hf_db", s.hf_db)?;
+                let lf_db = need("lf_db", s.lf_db)?;
+                if drb <= 0.0 {
+                    return Err(SpecError::new("sensitivity.drb", format!("{drb} rad/s is a non-positive frequency; it must be > 0")));
+                }
+                if hf_db <= 0.0 {
+                    return Err(SpecError::new(
+                        "sensitivity.hf_db",
+                        format!("{hf_db} dB must be > 0: |S| tends to 1 (0 dB) at high frequency"),
+                    ));
+                }
+                if lf_db >= hf_db {
+                    return Err(SpecError::new("sensitivity.lf_db", format!("{lf_db} dB must be below hf_db = {hf_db} dB")));
+                }
+                let ws = Weight::sensitivity(drb, hf_db, lf_db).map_err(|e| match e {
+                    Error::InvalidArgument(m) => SpecError::new("sensitivity.lf_db", m),
+                    other => SpecError::new("sensitivity", other.to_string()),
+                })?;
+                (ws, SensitivitySpec::Bounds { drb, hf_db, lf_db })
+            }
+            (false, true) => (weight("sensitivity", s.k, s.p, s.z)?, SensitivitySpec::Direct),
+        };
+        let c = doc.control.ok_or_else(|| SpecError::new("control", "missing table [control]"))?;
+        let wr = weight("control", c.k, c.p, c.z)?;
+        Ok(Requirement { name: doc.name.unwrap_or_else(|| default_name.to_string()), ws, wr, sensitivity })
+    }
+
+    /// A requirement set shipped with attune (`hbw`, `lbw`), compiled in from `configs/`.
+    pub fn builtin(name: &str) -> Option<Requirement> {
+        let text = match name {
+            "hbw" => include_str!("../../configs/hbw.toml"),
+            "lbw" => include_str!("../../configs/lbw.toml"),
+            _ => return None,
+        };
+        Some(Requirement::parse(text, name).expect("shipped requirement files are valid"))
+    }
+
+    /// The text of a built-in requirement file.
+    pub fn builtin_text(name: &str) -> Option<&'static str> {
+        match name {
+            "hbw" => Some(include_str!("../../configs/hbw.toml")),
+            "lbw" => Some(include_str!("../../configs/lbw.toml")),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtins_reproduce_table_2() {
+        let h = Requirement::builtin("hbw").unwrap();
+        assert_eq!(format!("{:.3} {:.3} {:.2}", h.ws.k, h.ws.p, h.ws.z), "0.398 0.122 30.64");
+        let l = Requirement::builtin("lbw").unwrap();
+        assert_eq!(format!("{:.3} {:.5} {:.3}", l.ws.k, l.ws.p, l.ws.z), "0.708 0.02445 3.454");
+        assert_eq!(l.wr, Weight { k: 0.2, p: 23.26, z: 1e-4 });
+    }
+
+    #[test]
+    fn errors_name_key_and_reason() {
+        let base = "[control]\nk = 0.2\np = 23.26\nz = 1e-4\n";
+        let e = |s: &str| Requirement::parse(&format!("{s}\n{base}"), "x").unwrap_err();
+        assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 8.0\nlf_db = -40.0\nfoo = 1").key, "sensitivity.foo");
+        assert_eq!(e("[sensitivity]\ndrb = nan\nhf_db = 8.0\nlf_db = -40.0").key, "sensitivity.drb");
+        assert_eq!(e("[sensitivity]\ndrb = -9.0\nhf_db = 8.0\nlf_db = -40.0").key, "sensitivity.drb");
+        assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 0.0\nlf_db = -40.0").key, "sensitivity.hf_db");
+        assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 8.0\nlf_db = 9.0").key, "sensitivity.lf_db");
+        assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 8.0\nlf_db = -1.0").key, "sensitivity.lf_db");
+        assert_eq!(e("[sensitivity]\nk = 0.4\np = 0.1").key, "sensitivity.z");
+        let neg = Requirement::parse("[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = -0.2\np = 23.26\nz = 1e-4\n", "x");
+        let neg = neg.unwrap_err();
+        assert!(neg.key == "control.k" && neg.reason.contains("negative"), "{neg}");
+        let direct = Requirement::parse("[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = 0.2\np = 23.26\nz = 1e-4\n", "d").unwrap();
+        assert_eq!(direct.sensitivity, SensitivitySpec::Direct);
+        assert_eq!(direct.name, "d");
+    }
+}

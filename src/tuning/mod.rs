@@ -1,0 +1,18 @@
+//! Structured H∞ synthesis of the attitude gains (paper §VII).
+
+pub mod closed_loop;
+pub mod loops;
+pub mod optimizer;
+pub mod param;
+pub mod plant;
+pub mod problem;
+pub mod qp;
+pub mod tune;
+
+pub use closed_loop::closed_loop;
+pub use loops::{loop_point, loop_point_with_gradient, LoopGradient, LoopPoint};
+pub use plant::{AngleResponse, AxisPlant, DelayModel};
+pub use problem::{Channel, Norms, Peak, Problem, DEFAULT_PADE};
+pub use optimizer::{SqpOptions, Termination};
+pub use param::Param;
+pub use tune::{analyze, nominal_gains, tune, Analysis, StartSummary, TuneOptions, TuneResult};

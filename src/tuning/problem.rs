@@ -1,0 +1,268 @@
+//! The synthesis problem of §VII.D: `min J_S = ‖W_S S‖∞` subject to `J_R = ‖W_R R‖∞ ≤ 1`
+//! (eqs 54–58) and closed-loop stability, for one axis, one law and one requirement set.
+//!
+//! Norms are computed two ways:
+//! * certified, on the closed loop with the Padé approximant of the delay, by the Hamiltonian
+//!   method ([`hinf_norm`]); these are the values the optimiser accepts steps on;
+//! * on a frequency grid with the same rational model, to find every local peak of
+//!   `|W_S S(jω)|` and `|W_R R(jω)|` and its gradient with respect to the gains: at a peak
+//!   `ω_i`, `∂|F|/∂g = Re(F̄ ∂F/∂g)/|F|` with `∂F/∂g` from [`loop_point_with_gradient`]; this is
+//!   the subgradient of the H∞ norm formed from the (scalar) singular vectors at the peak.
+//!   The certified peak is always among them, so a peak narrower than the grid is not missed.
+
+use super::closed_loop::{closed_loop, input, output};
+use super::loops::{loop_point, loop_point_with_gradient};
+use super::plant::{AngleResponse, AxisPlant, DelayModel};
+use crate::arch::ControlLaw;
+use crate::error::{Error, Result};
+use crate::linalg::C64;
+use crate::lti::{log_grid, series, StateSpace};
+use crate::norm::{hinf_norm, refine_peak, refine_peak_tol, HinfNorm, HinfOptions};
+use crate::weights::Weight;
+
+/// The two weighted channels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    /// `W_S S`.
+    Sensitivity,
+    /// `W_R R`.
+    Control,
+}
+
+/// A local peak of a weighted channel and its gradient with respect to the four gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// Frequency (rad/s).
+    pub omega: f64,
+    /// `|W X(jω)|`.
+    pub value: f64,
+    /// `∂|W X(jω)|/∂g_i` at fixed `ω` (which equals the derivative of the peak value).
+    pub grad: [f64; 4],
+}
+
+/// Certified values at one gain vector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Norms {
+    /// `‖W_S S‖∞` (`+∞` if unstable).
+    pub js: HinfNorm,
+    /// `‖W_R R‖∞` (`+∞` if unstable).
+    pub jr: HinfNorm,
+}
+
+impl Norms {
+    /// True when the closed loop is stable.
+    pub fn stable(&self) -> bool {
+        self.js.stability.is_stable()
+    }
+}
+
+/// A single-axis synthesis problem.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The plant.
+    pub plant: AxisPlant,
+    /// The law.
+    pub law: ControlLaw,
+    /// Sensitivity weight.
+    pub ws: Weight,
+    /// Control-sensitivity weight.
+    pub wr: Weight,
+    /// Padé order used for the delay.
+    pub pade: usize,
+    angle: StateSpace,
+    resp: AngleResponse,
+    grid: Vec<f64>,
+    grid_g: Vec<C64>,
+    hinf: HinfOptions,
+}
+
+/// Default Padé order: on the reference models order 3 matches the exact delay to 8e-11 (J_S,
+/// `pitch.toml`) and to three digits of J_R on the 24 ms delay of `pitch-synth.toml`, where
+/// order 1 is 20 % off (shared/reference/pitch-model.md).
+pub const DEFAULT_PADE: usize = 3;
+
+impl Problem {
+    /// Prepares the problem (realisations, frequency grid, plant response on the grid).
+    pub fn new(plant: AxisPlant, law: ControlLaw, ws: Weight, wr: Weight, pade: usize) -> Result<Problem> {
+        if !(1..=crate::lti::pade::MAX_ORDER).contains(&pade) {
+            return Err(Error::InvalidArgument(format!("Padé order {pade} must be in 1..=10")));
+        }
+        if law.uses_rate_derivative() && !plant.rate_is_strictly_proper() {
+            return Err(Error::Improper(
+                "the plant G(s) is not strictly proper, so a pure derivative (N = infinity) makes the loop improper; \
+                 give a finite derivative filter (--deriv-filter N)"
+                    .into(),
+            ));
+        }
+        let angle = plant.angle_ss(Some(pade))?;
+        let mut resp = plant.angle_response(DelayModel::Pade(pade))?;
+        let grid = frequency_grid(&plant, &ws, &wr, 320);
+        let grid_g = grid.iter().map(|&w| resp.eval(C64::new(0.0, w))).collect();
+        Ok(Problem { plant, law, ws, wr, pade, angle, resp, grid, grid_g, hinf: HinfOptions::default() })
+    }
+
+    /// The frequency grid (rad/s) used to locate peaks.
+    pub fn grid(&self) -> &[f64] {
+        &self.grid
+    }
+
+    /// The closed loop (inputs `[d, θ_d, ω_d]`, outputs `[θ + d, u, θ]`) with the Padé delay.
+    pub fn closed_loop(&self, gains: &[f64; 4]) -> Result<StateSpace> {
+        closed_loop(&self.angle, &self.law, gains)
+    }
+
+    /// `W_S S` and `W_R R` as state-space models.
+    pub fn weighted_channels(&self, gains: &[f64; 4]) -> Result<(StateSpace, StateSpace)> {
+        let cl = self.closed_loop(gains)?;
+        let s = series(&cl.select(&[output::THETA_MEAS], &[input::D])?, &self.ws.to_ss())?;
+        let r = series(&cl.select(&[output::U], &[input::D])?, &self.wr.to_ss())?;
+        Ok((s, r))
+    }
+
+    /// Certified `J_S`, `J_R` (Hamiltonian method), with frequency hints for each.
+    pub fn norms(&self, gains: &[f64; 4], hints_s: &[f64], hints_r: &[f64]) -> Result<Norms> {
+        let (s, r) = self.weighted_channels(gains)?;
+        let mut o = self.hinf.clone();
+        o.hints = hints_s.to_vec();
+        let js = hinf_norm(&s, &o)?;
+        if !js.stability.is_stable() {
+            let jr = js.clone();
+            return Ok(Norms { js, jr });
+        }
+        o.hints = hints_r.to_vec();
+        let jr = hinf_norm(&r, &o)?;
+        Ok(Norms { js, jr })
+    }
+
+    /// A fresh evaluator of `g_θ(s)` (each thread needs its own).
+    pub fn response(&self) -> AngleResponse {
+        self.resp.clone()
+    }
+
+    fn weighted(&self, ch: Channel, gains: &[f64; 4], s: C64, g: C64) -> C64 {
+        let p = loop_point(&self.law, gains, s, g);
+        match ch {
+            Channel::Sensitivity => self.ws.eval(s) * p.sens,
+            Channel::Control => self.wr.eval(s) * p.ctrl,
+        }
+    }
+
+    /// `|W X(jω)|` at one frequency (evaluating the plant there).
+    pub fn peak_value(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> f64 {
+        let s = C64::new(0.0, omega);
+        self.weighted(ch, gains, s, resp.eval(s)).norm()
+    }
+
+    /// The value and gain gradient of `|W X(jω)|` at one frequency.
+    pub fn peak_at(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> Peak {
+        let s = C64::new(0.0, omega);
+        let g = resp.eval(s);
+        let (p, grad) = loop_point_with_gradient(&self.law, gains, s, g);
+        let (w, x, dx) = match ch {
+            Channel::Sensitivity => (self.ws.eval(s), p.sens, grad.dsens),
+            Channel::Control => (self.wr.eval(s), p.ctrl, grad.dctrl),
+        };
+        let f = w * x;
+        let v = f.norm();
+        let mut out = [0.0; 4];
+        if v > 0.0 {
+            for i in 0..4 {
+                out[i] = (f.conj() * w * dx[i]).re / v;
+            }
+        }
+        Peak { omega, value: v, grad: out }
+    }
+
+    /// Local maxima of `|W X(jω)|` on the grid with values at least `floor`, refined off the
+    /// grid, plus the certified peak `certified` (rad/s; `None` stands for `ω → ∞`), sorted by
+    /// decreasing value and capped at `max` entries.
+    pub fn peaks(
+        &self,
+        resp: &mut AngleResponse,
+        ch: Channel,
+        gains: &[f64; 4],
+        certified: Option<Option<f64>>,
+        floor: f64,
+        max: usize,
+    ) -> Vec<Peak> {
+        let n = self.grid.len();
+        let vals: Vec<f64> =
+            (0..n).map(|k| self.weighted(ch, gains, C64::new(0.0, self.grid[k]), self.grid_g[k]).norm()).collect();
+        let mut out: Vec<Peak> = Vec::new();
+        let step = (self.grid[1] / self.grid[0]).ln();
+        for k in 0..n {
+            let left = if k == 0 { f64::NEG_INFINITY } else { vals[k - 1] };
+            let right = if k + 1 == n { f64::NEG_INFINITY } else { vals[k + 1] };
+            if vals[k] >= left && vals[k] > right && vals[k] >= floor {
+                let w = if k == 0 || k + 1 == n {
+                    self.grid[k]
+                } else {
+                    let (w, _, _) = refine_peak_tol(
+                        |w| self.weighted(ch, gains, C64::new(0.0, w), resp.eval(C64::new(0.0, w))).norm(),
+                        self.grid[k],
+                        0.5 * step,
+                        1e-6,
+                    );
+                    w
+                };
+                out.push(self.peak_at(resp, ch, gains, w));
+            }
+        }
+        if let Some(c) = certified {
+            let w = c.unwrap_or(self.grid[n - 1] * 1e3);
+            let dup = out.iter().any(|p| (p.omega.ln() - w.max(1e-300).ln()).abs() < 1e-3);
+            if !dup && w > 0.0 {
+                out.push(self.peak_at(resp, ch, gains, w));
+            }
+        }
+        out.sort_by(|a, b| b.value.partial_cmp(&a.value).unwrap_or(std::cmp::Ordering::Equal));
+        out.truncate(max);
+        out
+    }
+
+    /// `J_S` and `J_R` with the exact delay `e^{−jωτ}`: the maximum over a dense grid (4000
+    /// points) refined at every local maximum. Stability is not part of this value (it is
+    /// decided on the rational model).
+    pub fn exact_norms(&self, gains: &[f64; 4]) -> Result<(f64, f64)> {
+        let mut exact = self.plant.angle_response(DelayModel::Exact)?;
+        let lo = self.grid[0] / 10.0;
+        let hi = self.grid[self.grid.len() - 1] * 10.0;
+        let grid = log_grid(lo, hi, 4000);
+        let step = (grid[1] / grid[0]).ln();
+        let mut res = [0.0f64; 2];
+        for (slot, ch) in [Channel::Sensitivity, Channel::Control].into_iter().enumerate() {
+            let mut f = |w: f64| self.weighted(ch, gains, C64::new(0.0, w), exact.eval(C64::new(0.0, w))).norm();
+            let vals: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
+            let mut best = vals.iter().cloned().fold(0.0, f64::max);
+            for k in 1..grid.len() - 1 {
+                if vals[k] >= vals[k - 1] && vals[k] > vals[k + 1] {
+                    let (_, v, _) = refine_peak(&mut f, grid[k], 0.5 * step);
+                    best = best.max(v);
+                }
+            }
+            // Limits at both ends of the axis.
+            best = best.max(f(hi * 1e3));
+            res[slot] = best;
+        }
+        Ok((res[0], res[1]))
+    }
+}
+
+/// A log grid spanning the plant's corner frequencies, the weights' corners and the delay.
+fn frequency_grid(plant: &AxisPlant, ws: &Weight, wr: &Weight, n: usize) -> Vec<f64> {
+    let mut corners: Vec<f64> = Vec::new();
+    for tf in [plant.rate()] {
+        for z in tf.poles().unwrap_or_default().into_iter().chain(tf.zeros().unwrap_or_default()) {
+            if z.norm() > 0.0 {
+                corners.push(z.norm());
+            }
+        }
+    }
+    corners.extend([ws.p, ws.z, wr.p]);
+    let mut hi_c = corners.iter().cloned().fold(1.0f64, f64::max);
+    if plant.delay() > 0.0 {
+        hi_c = hi_c.max(1.0 / plant.delay());
+    }
+    let lo_c = corners.iter().cloned().fold(f64::INFINITY, f64::min).min(1.0);
+    log_grid(lo_c / 10.0, hi_c * 30.0, n)
+}

@@ -1,0 +1,235 @@
+//! Multi-start synthesis and the analysis of a gain set.
+
+use super::optimizer::{run_local, LocalResult, SqpOptions, Termination};
+use super::param::{Param, DEFAULT_BOUNDS};
+use super::problem::Problem;
+use crate::arch::{Arch, Gains};
+use crate::error::{Error, Result};
+use crate::linalg::C64;
+use crate::metrics::{metrics, Metrics, PoleInfo};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+
+/// Options of [`tune`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneOptions {
+    /// Number of starting points (the first is a heuristic nominal design, the others are
+    /// seeded random perturbations of it).
+    pub starts: usize,
+    /// Seed of the random starts.
+    pub seed: u64,
+    /// Gains held fixed (e.g. `kd = 0` for the paper's C_L^D0).
+    pub fixed: [Option<f64>; 4],
+    /// Bounds `(lo, hi)` of each gain.
+    pub bounds: [(f64, f64); 4],
+    /// Spread of the random starts around the nominal, in decades.
+    pub spread_decades: f64,
+    /// Options of each local run.
+    pub sqp: SqpOptions,
+    /// Run the starts in parallel (the result does not depend on it).
+    pub parallel: bool,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        TuneOptions {
+            starts: 8,
+            seed: 1,
+            fixed: [None; 4],
+            bounds: [DEFAULT_BOUNDS; 4],
+            spread_decades: 1.0,
+            sqp: SqpOptions::default(),
+            parallel: true,
+        }
+    }
+}
+
+/// One local run of a multi-start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartSummary {
+    /// Index of the start (0 is the nominal design).
+    pub index: usize,
+    /// The local result.
+    pub result: LocalResult,
+    /// Stable and `J_R ≤ 1 + feas_tol`.
+    pub feasible: bool,
+}
+
+/// The evaluation of one gain set on one problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Analysis {
+    /// The gains.
+    pub gains: Gains,
+    /// Certified `J_S` on the rational (Padé) model; `∞` if unstable.
+    pub js: f64,
+    /// Certified `J_R` on the rational model.
+    pub jr: f64,
+    /// Peak frequency of `J_S` (rad/s; `None`: ω → ∞).
+    pub js_peak_rad_s: Option<f64>,
+    /// Peak frequency of `J_R`.
+    pub jr_peak_rad_s: Option<f64>,
+    /// `J_S` with the exact delay on a dense grid.
+    pub js_exact: f64,
+    /// `J_R` with the exact delay on a dense grid.
+    pub jr_exact: f64,
+    /// Closed loop stable (rational model).
+    pub stable: bool,
+    /// Stable, `J_R ≤ 1 + 1e-6` and `J_S ≤ 1`.
+    pub met: bool,
+    /// Figures of merit (exact delay).
+    pub metrics: Metrics,
+    /// Closed-loop poles (rational model).
+    pub poles: Vec<PoleInfo>,
+}
+
+/// The outcome of [`tune`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneResult {
+    /// The best feasible design (or, when none is, the least infeasible one).
+    pub analysis: Analysis,
+    /// A feasible (stable, `J_R ≤ 1 + 1e-6`) design was found.
+    pub feasible: bool,
+    /// Iterations of the winning start.
+    pub iterations: usize,
+    /// Certified evaluations over all starts.
+    pub evaluations: usize,
+    /// Why the winning start stopped.
+    pub termination: Termination,
+    /// Every start.
+    pub starts: Vec<StartSummary>,
+}
+
+/// Frequency where `|W_S⁻¹(jω)| = −3 dB`, the bandwidth a requirement asks for.
+pub fn requested_bandwidth(problem: &Problem) -> f64 {
+    let target = crate::weights::db_to_mag(-3.0);
+    let f = |w: f64| 1.0 / problem.ws.mag(w) - target;
+    let (mut a, mut b) = (problem.ws.p.min(problem.ws.z) * 1e-3, problem.ws.p.max(problem.ws.z) * 1e3);
+    if f(a) * f(b) > 0.0 {
+        return problem.ws.z;
+    }
+    for _ in 0..200 {
+        let m = (a * b).sqrt();
+        if f(m) * f(a) > 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    (a * b).sqrt()
+}
+
+/// A heuristic first design: outer bandwidth near the requested ω_DRB, rate loop four times
+/// faster, integral actions an octave below their loops.
+pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
+    let wb = requested_bandwidth(problem);
+    let kr = 1.5 * wb;
+    let wi = 4.0 * kr;
+    let g = problem.plant.rate().freqresp(wi).norm().max(1e-300);
+    let kq = 0.7 / g;
+    match problem.law.arch {
+        Arch::Cascade => [kq, kq * kr / 2.0, 0.2 * kq / wi, kr],
+        Arch::Pi => {
+            let ki = wb / 2.0;
+            [kq * kr, kq, ki, kq * wi / (5.0 * ki)]
+        }
+    }
+}
+
+/// Evaluates a gain set: certified norms, exact-delay norms, metrics and poles.
+pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
+    if gains.arch != problem.law.arch {
+        return Err(Error::InvalidArgument(format!(
+            "gains are for the {} law, the problem is for the {} law",
+            gains.arch.name(),
+            problem.law.arch.name()
+        )));
+    }
+    let g = gains.values;
+    let n = problem.norms(&g, &[], &[])?;
+    let stable = n.stable();
+    let (js_exact, jr_exact) = if stable { problem.exact_norms(&g)? } else { (f64::INFINITY, f64::INFINITY) };
+    let grid = problem.grid();
+    let m = metrics(&problem.plant, &problem.law, &g, grid[0] / 10.0, grid[grid.len() - 1] * 10.0)?;
+    let mut poles: Vec<PoleInfo> = n.js.poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
+    // The weight's pole is not a closed-loop pole.
+    if let Some(k) = poles.iter().position(|p| (p.re + problem.ws.p).abs() <= 1e-9 * problem.ws.p && p.im == 0.0) {
+        poles.remove(k);
+    }
+    poles.sort_by(|a, b| a.omega_n.partial_cmp(&b.omega_n).unwrap_or(std::cmp::Ordering::Equal));
+    let (js, jr) = (n.js.value, n.jr.value);
+    Ok(Analysis {
+        gains: *gains,
+        js,
+        jr,
+        js_peak_rad_s: n.js.peak_rad_s,
+        jr_peak_rad_s: n.jr.peak_rad_s,
+        js_exact,
+        jr_exact,
+        stable,
+        met: stable && jr <= 1.0 + 1e-6 && js <= 1.0,
+        metrics: m,
+        poles,
+    })
+}
+
+/// Tunes the gains: multi-start SQP, best feasible start wins (ties: lowest index). The
+/// result is the same for the same inputs whether or not the starts run in parallel.
+pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
+    if opts.starts == 0 {
+        return Err(Error::InvalidArgument("at least one start is needed".into()));
+    }
+    let param = Param::new(opts.fixed, opts.bounds)?;
+    let mut nominal = nominal_gains(problem);
+    for i in 0..4 {
+        if let Some(v) = opts.fixed[i] {
+            nominal[i] = v;
+        } else {
+            nominal[i] = nominal[i].clamp(opts.bounds[i].0, opts.bounds[i].1);
+        }
+    }
+    let x_nom = param.x_of(&nominal);
+    let spread = opts.spread_decades * std::f64::consts::LN_10;
+    let starts: Vec<Vec<f64>> = (0..opts.starts)
+        .map(|k| {
+            if k == 0 {
+                return x_nom.clone();
+            }
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+            rng.set_stream(k as u64);
+            x_nom.iter().map(|&v| v + spread * (2.0 * rng.random::<f64>() - 1.0)).collect()
+        })
+        .collect();
+    let run = |(k, x0): (usize, &Vec<f64>)| {
+        let result = run_local(problem, &param, x0, &opts.sqp);
+        let feasible = result.js.is_finite() && result.jr <= 1.0 + 1e-6;
+        StartSummary { index: k, result, feasible }
+    };
+    let summaries: Vec<StartSummary> = if opts.parallel {
+        starts.par_iter().enumerate().map(run).collect()
+    } else {
+        starts.iter().enumerate().map(run).collect()
+    };
+    let evaluations = summaries.iter().map(|s| s.result.evaluations).sum();
+    let best = summaries
+        .iter()
+        .filter(|s| s.feasible)
+        .min_by(|a, b| a.result.js.total_cmp(&b.result.js).then(a.index.cmp(&b.index)))
+        .or_else(|| {
+            summaries
+                .iter()
+                .filter(|s| s.result.js.is_finite())
+                .min_by(|a, b| a.result.jr.total_cmp(&b.result.jr).then(a.index.cmp(&b.index)))
+        })
+        .unwrap_or(&summaries[0]);
+    let feasible = best.feasible;
+    let gains = Gains::new(problem.law.arch, best.result.gains)?;
+    let analysis = analyze(problem, &gains)?;
+    Ok(TuneResult {
+        analysis,
+        feasible,
+        iterations: best.result.iterations,
+        evaluations,
+        termination: best.result.termination,
+        starts: summaries,
+    })
+}
