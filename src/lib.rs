@@ -24,8 +24,8 @@
 pub mod arch;
 pub mod error;
 pub mod linalg;
-pub mod metrics;
 pub mod lti;
+pub mod metrics;
 pub mod norm;
 pub mod spec;
 pub mod tuning;

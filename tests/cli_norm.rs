@@ -18,7 +18,10 @@ fn text_output_and_exit_zero() {
 
 #[test]
 fn json_keys_and_values() {
-    let out = tune().args(["norm", "--format", "json", "tests/data/second_order.toml", "tests/data/unstable.toml"]).output().unwrap();
+    let out = tune()
+        .args(["norm", "--format", "json", "tests/data/second_order.toml", "tests/data/unstable.toml"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = v.as_array().unwrap();
@@ -37,7 +40,10 @@ fn json_keys_and_values() {
 
 #[test]
 fn a_bad_file_does_not_stop_the_others() {
-    let out = tune().args(["norm", "--format", "json", "tests/data/bad/empty_den.toml", "tests/data/zpk.toml"]).output().unwrap();
+    let out = tune()
+        .args(["norm", "--format", "json", "tests/data/bad/empty_den.toml", "tests/data/zpk.toml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v.as_array().unwrap().len(), 1);
@@ -75,5 +81,9 @@ fn every_kind_of_bad_input_is_one_line_naming_file_and_key() {
 
 #[test]
 fn unreadable_file() {
-    tune().args(["norm", "no/such/file.toml"]).assert().code(2).stderr(predicate::str::contains("no/such/file.toml: cannot read"));
+    tune()
+        .args(["norm", "no/such/file.toml"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no/such/file.toml: cannot read"));
 }

@@ -16,18 +16,18 @@ pub fn row(s: C64, g: &[f64; 4], n: Option<f64>) -> ControllerRow {
     match n {
         None => ControllerRow {
             k: [-kr * pi, -pi, C64::new(-kd, 0.0)],
-            dk: [
-                [C64::new(-kr, 0.0), -one, zero],
-                [-kr * inv_s, -inv_s, zero],
-                [zero, zero, -one],
-                [-pi, zero, zero],
-            ],
+            dk: [[C64::new(-kr, 0.0), -one, zero], [-kr * inv_s, -inv_s, zero], [zero, zero, -one], [-pi, zero, zero]],
         },
         Some(n) => {
             let dfilt = n * s / (s + n);
             ControllerRow {
                 k: [-kr * pi, -pi - kd * dfilt, zero],
-                dk: [[C64::new(-kr, 0.0), -one, zero], [-kr * inv_s, -inv_s, zero], [zero, -dfilt, zero], [-pi, zero, zero]],
+                dk: [
+                    [C64::new(-kr, 0.0), -one, zero],
+                    [-kr * inv_s, -inv_s, zero],
+                    [zero, -dfilt, zero],
+                    [-pi, zero, zero],
+                ],
             }
         }
     }

@@ -34,8 +34,13 @@ use crate::error::{Error, Result};
 use crate::linalg::hqr::{hqr, DEFAULT_MAX_ITER};
 use crate::linalg::{self, C64};
 use crate::lti::{FreqResponse, StateSpace};
-use crate::norm::refine_peak;
+use crate::norm::refine_peak_tol;
 use nalgebra::DMatrix;
+
+/// Final bracket of the local peak searches relative to the initial one: the peak frequency
+/// to 1e-6 of the peak's width puts the value within ~1e-12 (the error is quadratic), well
+/// inside the default tolerance; the reported value is re-evaluated with refinement anyway.
+const REFINE_TOL: f64 = 1e-6;
 
 /// Options of [`hinf_norm`].
 #[derive(Clone, Debug, PartialEq)]
@@ -221,19 +226,44 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     for &h in &opts.hints {
         push(&mut ev, h, 1e-2, &mut cands);
     }
+    if sigma_inf > 0.0 {
+        // With a feedthrough the response can dip at a pole and peak well beside it: add a
+        // coarse log grid over the poles' range (4 points per decade).
+        let (lo, hi) = poles
+            .iter()
+            .map(|p| p.norm())
+            .filter(|w| *w > 0.0)
+            .fold((f64::INFINITY, 0.0f64), |(l, h), w| (l.min(w), h.max(w)));
+        if lo.is_finite() && hi > 0.0 {
+            let (lo, hi) = (lo / 10.0, hi * 10.0);
+            let k = ((hi / lo).log10() * 4.0).ceil().max(2.0) as usize;
+            let step = (hi / lo).ln() / k as f64;
+            for i in 0..=k {
+                push(&mut ev, lo * (step * i as f64).exp(), 0.5 * step, &mut cands);
+            }
+        }
+    }
     let mut best = (f64::INFINITY, sigma_inf); // (ω, value); ω = ∞ for the feedthrough
     for &(w, v, _) in &cands {
         if v > best.1 {
             best = (w, v);
         }
     }
-    // Refine the best finite, positive candidate; should another peak be higher, the
-    // Hamiltonian test below finds it.
+    // Refine the best finite candidate, and every resonance (damping below 0.3) whose value is
+    // within a factor of two of the best: with a feedthrough, the response can dip at a pole's
+    // frequency and peak beside it. Should another peak be higher still, the Hamiltonian test
+    // below finds it.
     let mut order: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].0 > 0.0).collect();
     order.sort_by(|&i, &j| cands[j].1.partial_cmp(&cands[i].1).unwrap_or(std::cmp::Ordering::Equal));
-    for &i in order.iter().take(1) {
+    let mut chosen: Vec<usize> = order.iter().take(1).copied().collect();
+    for &i in order.iter().skip(1) {
+        if cands[i].2 < 0.3 && cands[i].1 >= 0.5 * best.1 && chosen.len() < 4 {
+            chosen.push(i);
+        }
+    }
+    for &i in &chosen {
         let (w0, _, width) = cands[i];
-        let (w, v, _) = refine_peak(|w| ev.sigma(w), w0, width);
+        let (w, v, _) = refine_peak_tol(|w| ev.sigma(w), w0, width, REFINE_TOL);
         if v > best.1 {
             best = (w, v);
         }
@@ -300,7 +330,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
         }
         let (mut w_new, mut v_new) = (step_best.0, step_best.1);
         if w_new > 0.0 && v_new > best.1 {
-            let (w, v, _) = refine_peak(|w| ev.sigma(w), w_new, step_best.2);
+            let (w, v, _) = refine_peak_tol(|w| ev.sigma(w), w_new, step_best.2, REFINE_TOL);
             if v > v_new {
                 w_new = w;
                 v_new = v;
@@ -406,7 +436,13 @@ fn imaginary_crossings(
         g /= alpha2;
         q *= alpha2;
     }
+    let norm_a = one_norm(h);
     let norm_h = one_norm(&a11).max(one_norm(&g)).max(one_norm(&q));
+    if norm_h > 1e3 * norm_a.max(f64::MIN_POSITIVE) {
+        // The off-diagonal blocks dominate (γ close to σ_max(D) makes R⁻¹ large): the
+        // Hamiltonian is ill-conditioned, so use the extended pencil, which has no R⁻¹.
+        return pencil_crossings(h, b, c, d, gamma);
+    }
     let mu = linalg::hamiltonian::hamiltonian_squared_eigenvalues(&a11, &g, &q, DEFAULT_MAX_ITER)?;
     let tol_abs = 100.0 * (2 * n) as f64 * f64::EPSILON * norm_h * norm_h;
     let mut ws: Vec<f64> = mu
@@ -417,6 +453,68 @@ fn imaginary_crossings(
         })
         .map(|z| (-z.re).max(0.0).sqrt())
         .collect();
+    ws.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    ws.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * a.abs().max(b.abs()));
+    Ok(ws)
+}
+
+/// Crossing candidates from the extended Hamiltonian pencil, which needs no `R⁻¹`:
+///
+/// ```text
+///     [ A    0    B    0  ]       [ I 0 0 0 ]
+/// M = [ 0   −Aᵀ   0   −Cᵀ ],  N = [ 0 I 0 0 ]
+///     [ 0    Bᵀ  −γI   Dᵀ ]       [ 0 0 0 0 ]
+///     [ C    0    D   −γI ]       [ 0 0 0 0 ]
+/// ```
+///
+/// `M z = λ N z` with `λ = jω` exactly when `γ` is a singular value of `G(jω)`
+/// (`γ v = G(λ) u`, `γ u = G(−λ)ᵀ v`). Used when `γ` is so close to `σ_max(D)` that the
+/// Hamiltonian itself is ill-conditioned (the SLICOT approach); generalized eigenvalues by
+/// faer's QZ iteration.
+fn pencil_crossings(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    d: &DMatrix<f64>,
+    gamma: f64,
+) -> Result<Vec<f64>> {
+    let n = a.nrows();
+    let (p, m) = (d.nrows(), d.ncols());
+    let k = 2 * n + m + p;
+    let mut mm = DMatrix::<f64>::zeros(k, k);
+    mm.view_mut((0, 0), (n, n)).copy_from(a);
+    mm.view_mut((0, 2 * n), (n, m)).copy_from(b);
+    mm.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    mm.view_mut((n, 2 * n + m), (n, p)).copy_from(&(-c.transpose()));
+    mm.view_mut((2 * n, n), (m, n)).copy_from(&b.transpose());
+    mm.view_mut((2 * n, 2 * n + m), (m, p)).copy_from(&d.transpose());
+    mm.view_mut((2 * n + m, 0), (p, n)).copy_from(c);
+    mm.view_mut((2 * n + m, 2 * n), (p, m)).copy_from(d);
+    for i in 0..m {
+        mm[(2 * n + i, 2 * n + i)] = -gamma;
+    }
+    for i in 0..p {
+        mm[(2 * n + m + i, 2 * n + m + i)] = -gamma;
+    }
+    let norm_m = one_norm(&mm);
+    let fa = faer::Mat::<f64>::from_fn(k, k, |i, j| mm[(i, j)]);
+    let fb = faer::Mat::<f64>::from_fn(k, k, |i, j| if i == j && i < 2 * n { 1.0 } else { 0.0 });
+    let ge = fa
+        .generalized_eigen(&fb)
+        .map_err(|e| Error::Linalg(linalg::LinalgError::NoConvergence { n: k, max_iter: format!("{e:?}").len() }))?;
+    let (alpha, beta) = (ge.S_a(), ge.S_b());
+    let tol_abs = 100.0 * k as f64 * f64::EPSILON * norm_m;
+    let mut ws = Vec::new();
+    for i in 0..k {
+        let (al, be) = (C64::new(alpha[i].re, alpha[i].im), C64::new(beta[i].re, beta[i].im));
+        if be.norm() <= 1e-13 * al.norm() || be.norm() == 0.0 {
+            continue; // infinite eigenvalue
+        }
+        let z = al / be;
+        if z.im >= 0.0 && z.re.abs() <= tol_abs + 1e-8 * z.norm() {
+            ws.push(z.im);
+        }
+    }
     ws.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     ws.dedup_by(|a, b| (*a - *b).abs() <= 1e-14 * a.abs().max(b.abs()));
     Ok(ws)
@@ -503,6 +601,21 @@ mod tests {
         let g = TransferFunction::new(vec![1.0, 1.0], vec![1.0, 2.0]).unwrap().to_ss();
         let r = hinf_norm(&g, &HinfOptions::default()).unwrap();
         assert!((r.value - 1.0).abs() < 1e-12 && r.peak_rad_s.is_none(), "{r:?}");
+    }
+
+    #[test]
+    fn pencil_and_hamiltonian_agree() {
+        // (s² + 0.1 s + 4)/(s² + 0.2 s + 1) + 0.5: crossings of γ = 1.5 from both formulations.
+        let g = TransferFunction::new(vec![1.5, 0.2, 4.5], vec![1.0, 0.2, 1.0]).unwrap().to_ss();
+        let fr = FreqResponse::new(&g);
+        for gamma in [2.0, 5.0, 1.6] {
+            let a = imaginary_crossings(&fr.h, &fr.b, &fr.c, g.d(), gamma).unwrap();
+            let b = pencil_crossings(&fr.h, &fr.b, &fr.c, g.d(), gamma).unwrap();
+            assert_eq!(a.len(), b.len(), "γ = {gamma}: {a:?} vs {b:?}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-8 * (1.0 + x), "γ = {gamma}: {a:?} vs {b:?}");
+            }
+        }
     }
 
     #[test]

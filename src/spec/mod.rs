@@ -3,9 +3,11 @@
 //! Every parser takes text (the binary reads the file) and returns a [`SpecError`] that names
 //! the key and the reason on one line; unknown keys are errors, so a typo is never ignored.
 
+pub mod gains;
 pub mod model;
 pub mod requirement;
 
+pub use gains::{GainsFile, GainsHeader};
 pub use model::{Axis, InputKind, LtiModel, Model};
 pub use requirement::{Requirement, SensitivitySpec};
 

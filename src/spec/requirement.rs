@@ -117,7 +117,10 @@ impl Requirement {
                 let hf_db = need("hf_db", s.hf_db)?;
                 let lf_db = need("lf_db", s.lf_db)?;
                 if drb <= 0.0 {
-                    return Err(SpecError::new("sensitivity.drb", format!("{drb} rad/s is a non-positive frequency; it must be > 0")));
+                    return Err(SpecError::new(
+                        "sensitivity.drb",
+                        format!("{drb} rad/s is a non-positive frequency; it must be > 0"),
+                    ));
                 }
                 if hf_db <= 0.0 {
                     return Err(SpecError::new(
@@ -126,7 +129,10 @@ impl Requirement {
                     ));
                 }
                 if lf_db >= hf_db {
-                    return Err(SpecError::new("sensitivity.lf_db", format!("{lf_db} dB must be below hf_db = {hf_db} dB")));
+                    return Err(SpecError::new(
+                        "sensitivity.lf_db",
+                        format!("{lf_db} dB must be below hf_db = {hf_db} dB"),
+                    ));
                 }
                 let ws = Weight::sensitivity(drb, hf_db, lf_db).map_err(|e| match e {
                     Error::InvalidArgument(m) => SpecError::new("sensitivity.lf_db", m),
@@ -185,10 +191,17 @@ mod tests {
         assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 8.0\nlf_db = 9.0").key, "sensitivity.lf_db");
         assert_eq!(e("[sensitivity]\ndrb = 9.0\nhf_db = 8.0\nlf_db = -1.0").key, "sensitivity.lf_db");
         assert_eq!(e("[sensitivity]\nk = 0.4\np = 0.1").key, "sensitivity.z");
-        let neg = Requirement::parse("[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = -0.2\np = 23.26\nz = 1e-4\n", "x");
+        let neg = Requirement::parse(
+            "[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = -0.2\np = 23.26\nz = 1e-4\n",
+            "x",
+        );
         let neg = neg.unwrap_err();
         assert!(neg.key == "control.k" && neg.reason.contains("negative"), "{neg}");
-        let direct = Requirement::parse("[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = 0.2\np = 23.26\nz = 1e-4\n", "d").unwrap();
+        let direct = Requirement::parse(
+            "[sensitivity]\nk = 0.4\np = 0.1\nz = 30.0\n[control]\nk = 0.2\np = 23.26\nz = 1e-4\n",
+            "d",
+        )
+        .unwrap();
         assert_eq!(direct.sensitivity, SensitivitySpec::Direct);
         assert_eq!(direct.name, "d");
     }

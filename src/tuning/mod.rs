@@ -11,8 +11,8 @@ pub mod tune;
 
 pub use closed_loop::closed_loop;
 pub use loops::{loop_point, loop_point_with_gradient, LoopGradient, LoopPoint};
-pub use plant::{AngleResponse, AxisPlant, DelayModel};
-pub use problem::{Channel, Norms, Peak, Problem, DEFAULT_PADE};
 pub use optimizer::{SqpOptions, Termination};
 pub use param::Param;
+pub use plant::{AngleResponse, AxisPlant, DelayModel};
+pub use problem::{Channel, Norms, Peak, Problem, DEFAULT_PADE};
 pub use tune::{analyze, nominal_gains, tune, Analysis, StartSummary, TuneOptions, TuneResult};

@@ -23,8 +23,8 @@
 use super::param::Param;
 use super::problem::{Channel, Norms, Peak, Problem};
 use super::qp::solve_qp;
-use crate::norm::refine_peak_tol;
 use super::AngleResponse;
+use crate::norm::refine_peak_tol;
 use nalgebra::{DMatrix, DVector};
 
 /// Why a run stopped.
@@ -75,7 +75,7 @@ pub struct SqpOptions {
 
 impl Default for SqpOptions {
     fn default() -> Self {
-        SqpOptions { max_iter: 80, tol: 1e-9, feas_tol: 1e-7, stall_tol: 1e-6 }
+        SqpOptions { max_iter: 80, tol: 1e-9, feas_tol: 1e-7, stall_tol: 1e-5 }
     }
 }
 
@@ -98,6 +98,27 @@ pub struct LocalResult {
     pub evaluations: usize,
     /// Why it stopped.
     pub termination: Termination,
+    /// One row per SQP iteration.
+    pub trace: Vec<TraceRow>,
+}
+
+/// The state of one SQP iteration (for diagnostics).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceRow {
+    /// Merit `J_S + μ max(0, J_R − 1)` at the iterate.
+    pub merit: f64,
+    /// `J_S` at the iterate.
+    pub js: f64,
+    /// `J_R` at the iterate.
+    pub jr: f64,
+    /// Decrease predicted by the tangent program.
+    pub predicted: f64,
+    /// Largest step component (log gains).
+    pub step: f64,
+    /// Accepted step length (0 when rejected).
+    pub alpha: f64,
+    /// Penalty parameter.
+    pub mu: f64,
 }
 
 struct Point {
@@ -140,17 +161,22 @@ impl Runner<'_> {
             };
         };
         let (js, jr) = (n.js.value, n.jr.value);
-        let s_peaks = self.problem.peaks(&mut self.resp, Channel::Sensitivity, &gains, Some(n.js.peak_rad_s), 0.5 * js, 8);
-        let r_peaks = self.problem.peaks(&mut self.resp, Channel::Control, &gains, Some(n.jr.peak_rad_s), 0.5_f64.min(0.5 * jr), 8);
+        let s_peaks =
+            self.problem.peaks(&mut self.resp, Channel::Sensitivity, &gains, Some(n.js.peak_rad_s), 0.5 * js, 8);
+        let r_peaks = self.problem.peaks(
+            &mut self.resp,
+            Channel::Control,
+            &gains,
+            Some(n.jr.peak_rad_s),
+            0.5_f64.min(0.5 * jr),
+            8,
+        );
         Point { x: x.to_vec(), gains, js, jr, js_peak: n.js.peak_rad_s, jr_peak: n.jr.peak_rad_s, s_peaks, r_peaks }
     }
 
     fn spectral_abscissa(&mut self, x: &[f64]) -> f64 {
         let g = self.param.gains(x);
-        match self.problem.closed_loop(&g).and_then(|cl| cl.spectral_abscissa()) {
-            Ok(a) => a,
-            Err(_) => f64::INFINITY,
-        }
+        self.problem.closed_loop(&g).and_then(|cl| cl.spectral_abscissa()).unwrap_or(f64::INFINITY)
     }
 
     /// Minimises the closed-loop spectral abscissa (BFGS, central differences) until the loop is
@@ -192,9 +218,8 @@ impl Runner<'_> {
             let mut alpha = 1.0;
             let mut accepted = None;
             for _ in 0..30 {
-                let xt: Vec<f64> = (0..m)
-                    .map(|k| (x[k] + alpha * d[k]).clamp(self.param.lo()[k], self.param.hi()[k]))
-                    .collect();
+                let xt: Vec<f64> =
+                    (0..m).map(|k| (x[k] + alpha * d[k]).clamp(self.param.lo()[k], self.param.hi()[k])).collect();
                 let ft = self.spectral_abscissa(&xt);
                 if ft < fx - 1e-4 * alpha * (-d.dot(&gv)).max(0.0) {
                     accepted = Some((xt, ft));
@@ -226,7 +251,13 @@ type Active = (Channel, f64, f64);
 
 /// `∇_x Σ λ_i f_i(x)`, each `f_i` the local maximum of its channel tracked from `ω_i` (a narrow
 /// Brent search around it), or the value at `ω_i` itself for a peak at the end of the axis.
-fn lagrangian_gradient(problem: &Problem, param: &Param, resp: &mut AngleResponse, x: &[f64], active: &[Active]) -> Vec<f64> {
+fn lagrangian_gradient(
+    problem: &Problem,
+    param: &Param,
+    resp: &mut AngleResponse,
+    x: &[f64],
+    active: &[Active],
+) -> Vec<f64> {
     let m = param.dim();
     let gains = param.gains(x);
     let top = problem.grid()[problem.grid().len() - 1];
@@ -249,7 +280,13 @@ fn lagrangian_gradient(problem: &Problem, param: &Param, resp: &mut AngleRespons
 
 /// The Hessian of the Lagrangian by central differences of its analytic gradient, made
 /// positive definite by lifting its eigenvalues (Newton-type SQP for minimax problems).
-fn lagrangian_hessian(problem: &Problem, param: &Param, resp: &mut AngleResponse, x: &[f64], active: &[Active]) -> DMatrix<f64> {
+fn lagrangian_hessian(
+    problem: &Problem,
+    param: &Param,
+    resp: &mut AngleResponse,
+    x: &[f64],
+    active: &[Active],
+) -> DMatrix<f64> {
     let m = param.dim();
     let h = 1e-4;
     let mut hm = DMatrix::<f64>::zeros(m, m);
@@ -271,6 +308,75 @@ fn lagrangian_hessian(problem: &Problem, param: &Param, resp: &mut AngleResponse
     &eig.eigenvectors * DMatrix::from_diagonal(&lifted) * eig.eigenvectors.transpose()
 }
 
+/// The tangent program at one iterate (see the module documentation).
+struct Tangent<'a> {
+    param: &'a Param,
+    pt: &'a Point,
+    x: &'a [f64],
+    b: &'a DMatrix<f64>,
+    mu: f64,
+    radius: f64,
+}
+
+impl Tangent<'_> {
+    /// Solves it with the given constant terms of the S and R peaks (their values at the
+    /// iterate, or shifted values for a second-order correction).
+    fn solve(&self, s_vals: &[f64], r_vals: &[f64]) -> Result<super::qp::QpSolution, super::qp::QpError> {
+        let (param, pt, x, m) = (self.param, self.pt, self.x, self.param.dim());
+        let (ns, nr) = (pt.s_peaks.len(), pt.r_peaks.len());
+        let nv = m + 2; // d, t, r
+        let nc = ns + nr + 1 + 2 * m;
+        let eps_reg = 1e-7;
+        let mut g = DMatrix::<f64>::zeros(nv, nv);
+        g.view_mut((0, 0), (m, m)).copy_from(self.b);
+        g[(m, m)] = eps_reg;
+        g[(m + 1, m + 1)] = eps_reg;
+        let mut c = DVector::<f64>::zeros(nv);
+        c[m] = 1.0;
+        c[m + 1] = self.mu;
+        let mut a = DMatrix::<f64>::zeros(nv, nc);
+        let mut bb = DVector::<f64>::zeros(nc);
+        let mut col = 0;
+        for (p, &v) in pt.s_peaks.iter().zip(s_vals) {
+            let gx = param.chain(&pt.gains, &p.grad);
+            for k in 0..m {
+                a[(k, col)] = -gx[k];
+            }
+            a[(m, col)] = 1.0;
+            bb[col] = v;
+            col += 1;
+        }
+        for (p, &v) in pt.r_peaks.iter().zip(r_vals) {
+            let gx = param.chain(&pt.gains, &p.grad);
+            for k in 0..m {
+                a[(k, col)] = -gx[k];
+            }
+            a[(m + 1, col)] = 1.0;
+            bb[col] = v - 1.0;
+            col += 1;
+        }
+        a[(m + 1, col)] = 1.0; // r ≥ 0
+        col += 1;
+        for k in 0..m {
+            let lo = (param.lo()[k] - x[k]).max(-self.radius);
+            let hi = (param.hi()[k] - x[k]).min(self.radius);
+            a[(k, col)] = 1.0;
+            bb[col] = lo;
+            a[(k, col + 1)] = -1.0;
+            bb[col + 1] = -hi;
+            col += 2;
+        }
+        solve_qp(&g, &c, &a, &bb)
+    }
+}
+
+/// The peak of `list` nearest to `omega` (within 0.1 in `ln ω`).
+fn nearest(list: &[Peak], omega: f64) -> Option<&Peak> {
+    list.iter()
+        .filter(|p| (p.omega.ln() - omega.ln()).abs() < 0.1)
+        .min_by(|a, b| (a.omega.ln() - omega.ln()).abs().total_cmp(&(b.omega.ln() - omega.ln()).abs()))
+}
+
 /// Runs the SQP method from `x0` (logarithms of the free gains).
 pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions) -> LocalResult {
     let mut rn = Runner { problem, param, resp: problem.response(), evaluations: 0 };
@@ -278,26 +384,29 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
     let mut iterations = 0;
     let mut x: Vec<f64> = x0.iter().enumerate().map(|(k, &v)| v.clamp(param.lo()[k], param.hi()[k])).collect();
     let mut pt = rn.evaluate(&x, None);
-    let finish = |rn: &Runner, pt: &Point, iterations: usize, termination: Termination| LocalResult {
-        gains: pt.gains,
-        js: pt.js,
-        jr: pt.jr,
-        js_peak: pt.js_peak,
-        jr_peak: pt.jr_peak,
-        iterations,
-        evaluations: rn.evaluations,
-        termination,
-    };
+    let mut trace: Vec<TraceRow> = Vec::new();
+    let finish =
+        |rn: &Runner, pt: &Point, iterations: usize, termination: Termination, trace: &[TraceRow]| LocalResult {
+            gains: pt.gains,
+            js: pt.js,
+            jr: pt.jr,
+            js_peak: pt.js_peak,
+            jr_peak: pt.jr_peak,
+            iterations,
+            evaluations: rn.evaluations,
+            termination,
+            trace: trace.to_vec(),
+        };
     if !pt.js.is_finite() {
         match rn.stabilise(&x, &mut iterations) {
             Some(xs) => {
                 x = xs;
                 pt = rn.evaluate(&x, None);
                 if !pt.js.is_finite() {
-                    return finish(&rn, &pt, iterations, Termination::NotStabilised);
+                    return finish(&rn, &pt, iterations, Termination::NotStabilised, &trace);
                 }
             }
-            None => return finish(&rn, &pt, iterations, Termination::NotStabilised),
+            None => return finish(&rn, &pt, iterations, Termination::NotStabilised, &trace),
         }
     }
     let mut b = DMatrix::<f64>::identity(m, m);
@@ -305,7 +414,6 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
     let mut mu: f64 = 10.0;
     let mut radius: f64 = 2.0;
     let mut history: Vec<f64> = Vec::new();
-    let eps_reg = 1e-7;
     for _iter in 0..opts.max_iter {
         iterations += 1;
         if !active.is_empty() {
@@ -314,54 +422,17 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         // --- Tangent program ------------------------------------------------------------
         let ns = pt.s_peaks.len();
         let nr = pt.r_peaks.len();
-        let nv = m + 2; // d, t, r
-        let nc = ns + nr + 1 + 2 * m;
-        let mut g = DMatrix::<f64>::zeros(nv, nv);
-        g.view_mut((0, 0), (m, m)).copy_from(&b);
-        g[(m, m)] = eps_reg;
-        g[(m + 1, m + 1)] = eps_reg;
-        let mut c = DVector::<f64>::zeros(nv);
-        c[m] = 1.0;
-        c[m + 1] = mu;
-        let mut a = DMatrix::<f64>::zeros(nv, nc);
-        let mut bb = DVector::<f64>::zeros(nc);
-        let mut col = 0;
-        for p in &pt.s_peaks {
-            let gx = param.chain(&pt.gains, &p.grad);
-            for k in 0..m {
-                a[(k, col)] = -gx[k];
-            }
-            a[(m, col)] = 1.0;
-            bb[col] = p.value;
-            col += 1;
-        }
-        for p in &pt.r_peaks {
-            let gx = param.chain(&pt.gains, &p.grad);
-            for k in 0..m {
-                a[(k, col)] = -gx[k];
-            }
-            a[(m + 1, col)] = 1.0;
-            bb[col] = p.value - 1.0;
-            col += 1;
-        }
-        a[(m + 1, col)] = 1.0; // r ≥ 0
-        col += 1;
-        for k in 0..m {
-            let lo = (param.lo()[k] - x[k]).max(-radius);
-            let hi = (param.hi()[k] - x[k]).min(radius);
-            a[(k, col)] = 1.0;
-            bb[col] = lo;
-            a[(k, col + 1)] = -1.0;
-            bb[col + 1] = -hi;
-            col += 2;
-        }
-        let sol = match solve_qp(&g, &c, &a, &bb) {
+        let s_vals: Vec<f64> = pt.s_peaks.iter().map(|p| p.value).collect();
+        let r_vals: Vec<f64> = pt.r_peaks.iter().map(|p| p.value).collect();
+        let tp = Tangent { param, pt: &pt, x: &x, b: &b, mu, radius };
+        let sol = match tp.solve(&s_vals, &r_vals) {
             Ok(s) => s,
-            Err(_) => return finish(&rn, &pt, iterations, Termination::NoProgress),
+            Err(_) => return finish(&rn, &pt, iterations, Termination::NoProgress, &trace),
         };
         let d: Vec<f64> = (0..m).map(|k| sol.x[k]).collect();
         let (t, r) = (sol.x[m], sol.x[m + 1].max(0.0));
-        let s_mult: Vec<(f64, f64)> = pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.omega, l)).collect();
+        let s_mult: Vec<(f64, f64)> =
+            pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.omega, l)).collect();
         let r_mult: Vec<(f64, f64)> =
             pt.r_peaks.iter().zip(&sol.multipliers[ns..ns + nr]).map(|(p, &l)| (p.omega, l)).collect();
         let nu: f64 = r_mult.iter().map(|x| x.1).sum();
@@ -373,37 +444,87 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         let dnorm = d.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
         let feasible = pt.jr <= 1.0 + opts.feas_tol;
         if feasible && pred <= opts.tol * phi0.max(1.0) {
-            return finish(&rn, &pt, iterations, Termination::Converged);
+            return finish(&rn, &pt, iterations, Termination::Converged, &trace);
         }
         if dnorm < 1e-10 {
-            return finish(&rn, &pt, iterations, Termination::StepTolerance);
+            return finish(&rn, &pt, iterations, Termination::StepTolerance, &trace);
         }
         history.push(phi0);
         if feasible && history.len() > 5 && history[history.len() - 6] - phi0 <= opts.stall_tol * phi0 {
-            return finish(&rn, &pt, iterations, Termination::Stalled);
+            return finish(&rn, &pt, iterations, Termination::Stalled, &trace);
         }
-        // --- Line search on the exact penalty -----------------------------------------
+        // --- Line search on the exact penalty, with a second-order correction ------------
         let mut alpha = 1.0;
         let mut accepted: Option<Point> = None;
-        for _ in 0..16 {
-            let xt: Vec<f64> = (0..m).map(|k| (x[k] + alpha * d[k]).clamp(param.lo()[k], param.hi()[k])).collect();
+        let clamp = |v: Vec<f64>| -> Vec<f64> {
+            v.iter().enumerate().map(|(k, &z)| z.clamp(param.lo()[k], param.hi()[k])).collect()
+        };
+        for attempt in 0..16 {
+            let xt = clamp((0..m).map(|k| x[k] + alpha * d[k]).collect());
             let trial = rn.evaluate(&xt, Some(&pt));
             let ft = phi(trial.js, trial.jr, mu);
             if ft.is_finite() && ft <= phi0 - 1e-4 * alpha * pred.max(0.0) {
                 accepted = Some(trial);
                 break;
             }
+            if attempt == 0 && trial.js.is_finite() {
+                // The full step was rejected: the peaks' curvature moved them off their
+                // linearisation (the Maratos effect of exact penalties). Re-solve the tangent
+                // program with the peak values seen at the trial point, shifted back by the
+                // linear change, and try that corrected step once.
+                let shift = |list: &[Peak], seen: &[Peak], ch: Channel, rn: &mut Runner| -> Vec<f64> {
+                    list.iter()
+                        .map(|p| {
+                            let v = match nearest(seen, p.omega) {
+                                Some(q) => q.value,
+                                None => problem.peak_value(&mut rn.resp, ch, &trial.gains, p.omega),
+                            };
+                            let gx = param.chain(&pt.gains, &p.grad);
+                            v - (0..m).map(|k| gx[k] * d[k]).sum::<f64>()
+                        })
+                        .collect()
+                };
+                let sv = shift(&pt.s_peaks, &trial.s_peaks, Channel::Sensitivity, &mut rn);
+                let rv = shift(&pt.r_peaks, &trial.r_peaks, Channel::Control, &mut rn);
+                let tp = Tangent { param, pt: &pt, x: &x, b: &b, mu, radius };
+                if let Ok(soc) = tp.solve(&sv, &rv) {
+                    let xs = clamp((0..m).map(|k| x[k] + soc.x[k]).collect());
+                    let t2 = rn.evaluate(&xs, Some(&pt));
+                    let f2 = phi(t2.js, t2.jr, mu);
+                    if f2.is_finite() && f2 <= phi0 - 1e-4 * pred.max(0.0) {
+                        accepted = Some(t2);
+                        break;
+                    }
+                }
+            }
             alpha *= 0.5;
         }
+        trace.push(TraceRow {
+            merit: phi0,
+            js: pt.js,
+            jr: pt.jr,
+            predicted: pred,
+            step: dnorm,
+            alpha: if accepted.is_some() { alpha } else { 0.0 },
+            mu,
+        });
         let Some(next) = accepted else {
             radius = 0.25 * dnorm;
             if radius < 1e-9 {
-                return finish(&rn, &pt, iterations, Termination::NoProgress);
+                return finish(&rn, &pt, iterations, Termination::NoProgress, &trace);
             }
             continue;
         };
         // --- Trust radius and penalty -----------------------------------------------------
-        radius = if alpha == 1.0 { (2.0 * radius).min(8.0) } else { (alpha * dnorm).max(1e-6) };
+        radius = if alpha == 1.0 {
+            if dnorm >= 0.9 * radius {
+                (2.0 * radius).min(8.0)
+            } else {
+                radius
+            }
+        } else {
+            (alpha * dnorm).max(0.5 * radius).max(1e-6)
+        };
         if nu + 0.1 > mu {
             mu = 2.0 * nu + 0.1;
         }
@@ -416,5 +537,5 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         x = next.x.clone();
         pt = next;
     }
-    finish(&rn, &pt, iterations, Termination::MaxIterations)
+    finish(&rn, &pt, iterations, Termination::MaxIterations, &trace)
 }

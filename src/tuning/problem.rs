@@ -153,6 +153,15 @@ impl Problem {
         self.weighted(ch, gains, s, resp.eval(s)).norm()
     }
 
+    /// The local peak of `|W X(jω)|` nearest to `omega`, located to 1e-7 of a 1e-3-wide
+    /// bracket in `ln ω`, with its gradient: the subgradient of the H∞ norm when `omega` is the
+    /// certified peak. (The certified peak frequency is only as accurate as the value needs;
+    /// a gradient component that is small beside the others is sensitive to it.)
+    pub fn polished_peak(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> Peak {
+        let (w, _, _) = refine_peak_tol(|w| self.peak_value(resp, ch, gains, w), omega, 1e-3, 1e-7);
+        self.peak_at(resp, ch, gains, w)
+    }
+
     /// The value and gain gradient of `|W X(jω)|` at one frequency.
     pub fn peak_at(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> Peak {
         let s = C64::new(0.0, omega);
@@ -212,7 +221,9 @@ impl Problem {
             let w = c.unwrap_or(self.grid[n - 1] * 1e3);
             let dup = out.iter().any(|p| (p.omega.ln() - w.max(1e-300).ln()).abs() < 1e-3);
             if !dup && w > 0.0 {
-                out.push(self.peak_at(resp, ch, gains, w));
+                let pk =
+                    if c.is_some() { self.polished_peak(resp, ch, gains, w) } else { self.peak_at(resp, ch, gains, w) };
+                out.push(pk);
             }
         }
         out.sort_by(|a, b| b.value.partial_cmp(&a.value).unwrap_or(std::cmp::Ordering::Equal));

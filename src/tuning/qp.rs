@@ -76,7 +76,7 @@ pub fn solve_qp(g: &DMatrix<f64>, c: &DVector<f64>, a: &DMatrix<f64>, b: &DVecto
         };
         let ap = a.column(p).clone_owned();
         let mut up = 0.0; // multiplier of p
-        // Step 2: move until p is satisfied (full step) or an active multiplier hits zero.
+                          // Step 2: move until p is satisfied (full step) or an active multiplier hits zero.
         let mut added = false;
         for _inner in 0..(10 * (q + n) + 50) {
             let nact = active.len();

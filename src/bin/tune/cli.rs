@@ -3,7 +3,7 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
-/// Output formats shared by the subcommands.
+/// Output formats of `tune norm`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Format {
     /// Aligned columns for people.
@@ -12,21 +12,64 @@ pub enum Format {
     Json,
 }
 
+/// Output formats of `tune` and `tune analyze`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ReportFormat {
+    /// A readable report.
+    Text,
+    /// A gains file (read back by `tune analyze --gains` and `tune simulate --gains`).
+    Toml,
+    /// JSON for scripts.
+    Json,
+}
+
+/// The control law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ArchArg {
+    /// The P/PID-like cascade (gains kp, ki, kd, kr).
+    Cascade,
+    /// The geometric PI-like law (gains kr, kw, ki, kwi).
+    Pi,
+}
+
+impl From<ArchArg> for attune::arch::Arch {
+    fn from(a: ArchArg) -> Self {
+        match a {
+            ArchArg::Cascade => attune::arch::Arch::Cascade,
+            ArchArg::Pi => attune::arch::Arch::Pi,
+        }
+    }
+}
+
+const LONG_ABOUT: &str = "\
+attune computes the gains of a geometric attitude controller from an identified single-axis \
+model of a drone's angular-rate dynamics (normalised moment -> body rate, with delay), by \
+structured H-infinity synthesis on the linearised loop (Invernizzi et al., JGCD 2020):
+
+    minimise J_S = ||W_S S||inf  subject to  J_R = ||W_R R||inf <= 1, closed loop stable.
+
+Without a subcommand, `tune` tunes:
+
+    tune --arch cascade --req hbw data/pitch.toml
+
+Exit status: 0 success (requirement met); 1 tuned but requirement not met (J_S > 1); \
+2 bad input; 3 no feasible stabilising gains; 4 numerical failure or output not written.";
+
 #[derive(Parser, Debug)]
 #[command(
     name = "tune",
     version,
     about = "Structured H∞ tuning of geometric attitude controllers for multirotor drones",
-    long_about = "attune computes the gains of a geometric attitude controller (the P/PID-like cascade or the \
-geometric PI-like law) from an identified single-axis model, by structured H∞ synthesis:\n\
-minimise ‖W_S S‖∞ subject to ‖W_R R‖∞ ≤ 1 on the linearised loop.\n\n\
-Exit status: 0 success; 1 tuned but requirement not met (J_S > 1); 2 bad input; \
-3 no feasible stabilising gains; 4 numerical failure or output not written.",
+    long_about = LONG_ABOUT,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
     propagate_version = true
 )]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub tune: TuneArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -36,6 +79,15 @@ pub enum Command {
     /// Each FILE is a model file ([tf], [ss] or [zpk]); delays are ignored (they are all-pass).
     /// A bad file is reported on stderr and the others are still computed (exit status 2).
     Norm(NormArgs),
+    /// Report J_S, J_R, bandwidths and margins for given gains (no tuning).
+    ///
+    /// This is how published gains are checked, e.g. Table 3's C_H:
+    ///
+    ///     tune analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,kr=12.5 data/pitch.toml
+    ///
+    /// Exit status: 0 stable with J_R <= 1 and J_S <= 1; 1 stable, J_R <= 1 but J_S > 1;
+    /// 3 unstable or J_R > 1; 2 bad input.
+    Analyze(AnalyzeArgs),
 }
 
 #[derive(Args, Debug)]
@@ -49,4 +101,72 @@ pub struct NormArgs {
     /// Relative tolerance of the norm.
     #[arg(long, default_value_t = 1e-10, value_name = "REL")]
     pub tol: f64,
+}
+
+/// What defines the synthesis problem (shared by `tune` and `tune analyze`).
+#[derive(Args, Debug, Clone)]
+pub struct ProblemArgs {
+    /// The control law.
+    #[arg(long, value_enum)]
+    pub arch: Option<ArchArg>,
+    /// Requirement set: a shipped name (hbw, lbw) or a requirement file.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub req: Option<String>,
+    /// Padé order of the delay approximant used for synthesis and stability (1-10).
+    #[arg(long, default_value_t = attune::tuning::DEFAULT_PADE, value_name = "Q")]
+    pub pade: usize,
+    /// Derivative filter N in rad/s for the cascade's D(s) = K_D s/(1 + s/N). Default: pure
+    /// derivative (N = infinity), which reproduces the paper's tables; needs a strictly proper
+    /// plant.
+    #[arg(long, value_name = "N")]
+    pub deriv_filter: Option<f64>,
+}
+
+/// Where and how to write the report.
+#[derive(Args, Debug, Clone)]
+pub struct OutputArgs {
+    /// Output format; default: text, or inferred from -o's extension (.toml, .json).
+    #[arg(long, value_enum)]
+    pub format: Option<ReportFormat>,
+    /// Write the report to FILE (atomically) instead of standard output.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct TuneArgs {
+    /// The identified single-axis model (TOML model file).
+    #[arg(value_name = "MODEL", required = true)]
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// Fix gains, e.g. `--fix kd=0` (the paper's C_L^D0); repeatable or comma-separated.
+    #[arg(long, value_name = "GAIN=VALUE")]
+    pub fix: Vec<String>,
+    /// Bound gains, e.g. `--bound kr=1:20`; repeatable or comma-separated.
+    #[arg(long, value_name = "GAIN=LO:HI")]
+    pub bound: Vec<String>,
+    /// Number of starting points (a nominal design plus seeded random perturbations).
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    pub starts: usize,
+    /// Seed of the random starts (same seed, same input: same bits).
+    #[arg(long, default_value_t = 1, value_name = "S")]
+    pub seed: u64,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// The single-axis model (TOML model file).
+    #[arg(value_name = "MODEL")]
+    pub model: PathBuf,
+    /// Gains: a gains file written by `tune`, or inline `kp=..,ki=..,kd=..,kr=..`
+    /// (cascade) / `kr=..,kw=..,ki=..,kwi=..` (PI-like).
+    #[arg(long, value_name = "FILE|NAME=VALUE,...")]
+    pub gains: String,
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
 }

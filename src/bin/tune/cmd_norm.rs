@@ -79,7 +79,9 @@ fn text(rows: &[Row]) -> String {
         };
         let stable = match r.unstable_pole {
             None => "yes".to_string(),
-            Some([re, im]) => format!("no (pole {}{}{}j)", num(re, 6), if im < 0.0 { "-" } else { "+" }, num(im.abs(), 6)),
+            Some([re, im]) => {
+                format!("no (pole {}{}{}j)", num(re, 6), if im < 0.0 { "-" } else { "+" }, num(im.abs(), 6))
+            }
         };
         s += &format!("{:<w$}  {hinf:>20}  {peak:>14}  {:>5}  {stable}\n", r.file, r.iterations);
     }

@@ -2,11 +2,15 @@
 //! sets the exit status; every computation is in the library.
 
 mod cli;
+mod cmd_analyze;
 mod cmd_norm;
+mod cmd_tune;
 mod exit;
 mod fmt;
 mod io;
 mod models;
+mod report;
+mod setup;
 
 use clap::Parser;
 use exit::{CliError, Exit};
@@ -15,7 +19,9 @@ use std::process::ExitCode;
 fn run() -> anyhow::Result<Exit> {
     let cli = cli::Cli::parse();
     match &cli.command {
-        cli::Command::Norm(a) => cmd_norm::run(a),
+        Some(cli::Command::Norm(a)) => cmd_norm::run(a),
+        Some(cli::Command::Analyze(a)) => cmd_analyze::run(a),
+        None => cmd_tune::run(&cli.tune),
     }
 }
 

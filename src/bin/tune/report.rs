@@ -1,0 +1,257 @@
+//! The report of `tune` and `tune analyze`: text, JSON and the TOML gains file.
+
+use crate::cli::ReportFormat;
+use crate::fmt::num;
+use attune::metrics::PoleInfo;
+use attune::spec::{Axis, GainsHeader, Requirement};
+use attune::tuning::{Analysis, Problem};
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+
+/// How the gains came about.
+pub struct Search {
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub termination: String,
+    pub starts: usize,
+    pub seed: Option<u64>,
+    pub best_start: Option<usize>,
+    pub feasible_starts: usize,
+}
+
+/// Everything a report shows.
+pub struct Report<'a> {
+    pub model: &'a str,
+    pub model_name: Option<&'a str>,
+    pub axis: Option<Axis>,
+    pub requirement: &'a Requirement,
+    pub problem: &'a Problem,
+    pub analysis: &'a Analysis,
+    pub search: Search,
+    pub seconds: f64,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct W {
+    k: f64,
+    p: f64,
+    z: f64,
+}
+
+fn opt(x: Option<f64>) -> Value {
+    match x {
+        Some(v) if v.is_finite() => json!(v),
+        _ => Value::Null,
+    }
+}
+
+fn fin(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+impl Report<'_> {
+    /// Differences between the Padé model and the exact delay above 1e-3 relative.
+    pub fn delay_warnings(problem: &Problem, a: &Analysis) -> Vec<String> {
+        let mut w = Vec::new();
+        for (name, x, y) in [("J_S", a.js, a.js_exact), ("J_R", a.jr, a.jr_exact)] {
+            if x.is_finite() && y.is_finite() && (x - y).abs() > 1e-3 * y.abs() {
+                w.push(format!(
+                    "{name} is {} with the order-{} Padé delay but {} with the exact delay ({:+.2}%); consider a higher --pade",
+                    num(x, 6),
+                    problem.pade,
+                    num(y, 6),
+                    100.0 * (x - y) / y
+                ));
+            }
+        }
+        w
+    }
+
+    pub fn json(&self) -> Value {
+        let a = self.analysis;
+        let m = &a.metrics;
+        let mut gains = Map::new();
+        for (n, v) in a.gains.named() {
+            gains.insert(n.to_string(), json!(v));
+        }
+        let req = self.requirement;
+        json!({
+            "arch": a.gains.arch.name(),
+            "requirement": req.name,
+            "model": self.model,
+            "axis": self.axis.map(|x| x.name()),
+            "ws": W { k: req.ws.k, p: req.ws.p, z: req.ws.z },
+            "wr": W { k: req.wr.k, p: req.wr.p, z: req.wr.z },
+            "gains": gains,
+            "js": fin(a.js),
+            "jr": fin(a.jr),
+            "js_exact": fin(a.js_exact),
+            "jr_exact": fin(a.jr_exact),
+            "js_peak_rad_s": opt(a.js_peak_rad_s),
+            "jr_peak_rad_s": opt(a.jr_peak_rad_s),
+            "drb_rad_s": opt(m.drb_rad_s),
+            "omega_t_rad_s": opt(m.omega_t_rad_s),
+            "drp_db": fin(m.drp_db),
+            "drp_rad_s": fin(m.drp_rad_s),
+            "gain_margin_db": opt(m.gain_margin_db),
+            "gain_margin_rad_s": opt(m.gain_margin_rad_s),
+            "phase_margin_deg": opt(m.phase_margin_deg),
+            "phase_margin_rad_s": opt(m.phase_margin_rad_s),
+            "stable": a.stable,
+            "met": a.met,
+            "poles": a.poles,
+            "pade": self.problem.pade,
+            "deriv_filter_rad_s": self.problem.law.deriv_filter,
+            "iterations": self.search.iterations,
+            "evaluations": self.search.evaluations,
+            "termination": self.search.termination,
+            "starts": self.search.starts,
+            "seed": self.search.seed,
+            "best_start": self.search.best_start,
+            "feasible_starts": self.search.feasible_starts,
+            "seconds": self.seconds,
+            "warnings": self.warnings,
+        })
+    }
+
+    pub fn toml(&self) -> String {
+        let a = self.analysis;
+        let m = &a.metrics;
+        let mut report: Vec<(String, toml::Value)> = Vec::new();
+        let mut put = |k: &str, v: Option<f64>| {
+            if let Some(x) = v.filter(|x| x.is_finite()) {
+                report.push((k.to_string(), toml::Value::Float(x)));
+            }
+        };
+        put("js", Some(a.js));
+        put("jr", Some(a.jr));
+        put("js_exact", Some(a.js_exact));
+        put("jr_exact", Some(a.jr_exact));
+        put("drb_rad_s", m.drb_rad_s);
+        put("omega_t_rad_s", m.omega_t_rad_s);
+        put("drp_db", Some(m.drp_db));
+        put("gain_margin_db", m.gain_margin_db);
+        put("phase_margin_deg", m.phase_margin_deg);
+        report.push(("met".into(), toml::Value::Boolean(a.met)));
+        report.push(("pade".into(), toml::Value::Integer(self.problem.pade as i64)));
+        report.push(("termination".into(), toml::Value::String(self.search.termination.clone())));
+        let header = GainsHeader {
+            model: Some(self.model.to_string()),
+            requirement: Some(self.requirement.name.clone()),
+            axis: self.axis,
+            report,
+        };
+        attune::spec::gains::write_single(a.gains.arch, self.problem.law.deriv_filter, &a.gains, &header)
+    }
+
+    pub fn text(&self) -> String {
+        let a = self.analysis;
+        let m = &a.metrics;
+        let mut s = String::new();
+        let law = match a.gains.arch {
+            attune::arch::Arch::Cascade => "P/PID-like cascade",
+            attune::arch::Arch::Pi => "geometric PI-like",
+        };
+        s += &format!(
+            "{law} law, requirement {}, model {}{}\n",
+            self.requirement.name,
+            self.model,
+            self.model_name.map(|n| format!(" ({n})")).unwrap_or_default()
+        );
+        s += "gains     ";
+        for (n, v) in a.gains.named() {
+            s += &format!(" {n} = {:<10}", num(v, 6));
+        }
+        s += "\n";
+        let peak = |w: Option<f64>| match w {
+            Some(w) => format!("at {} rad/s", num(w, 4)),
+            None => "as ω → ∞".to_string(),
+        };
+        s += &format!(
+            "J_S        {:<10} (exact delay {}), peak {}\n",
+            num(a.js, 6),
+            num(a.js_exact, 6),
+            peak(a.js_peak_rad_s)
+        );
+        s += &format!(
+            "J_R        {:<10} (exact delay {}), peak {}\n",
+            num(a.jr, 6),
+            num(a.jr_exact, 6),
+            peak(a.jr_peak_rad_s)
+        );
+        let bw = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{} rad/s", num(v, 4)));
+        let asked = match self.requirement.sensitivity {
+            attune::spec::SensitivitySpec::Bounds { drb, .. } => format!(" (requested {} rad/s)", num(drb, 4)),
+            attune::spec::SensitivitySpec::Direct => String::new(),
+        };
+        s += &format!("ω_DRB      {}{asked}\n", bw(m.drb_rad_s));
+        s += &format!("ω_T        {}\n", bw(m.omega_t_rad_s));
+        s += &format!("DRP        {} dB at {} rad/s\n", num(m.drp_db, 3), num(m.drp_rad_s, 4));
+        let gm = match (m.gain_margin_db, m.gain_margin_rad_s) {
+            (Some(g), Some(w)) => format!("GM {} dB at {} rad/s", num(g, 3), num(w, 4)),
+            _ => "GM infinite".to_string(),
+        };
+        let pm = match (m.phase_margin_deg, m.phase_margin_rad_s) {
+            (Some(p), Some(w)) => format!("PM {}° at {} rad/s", num(p, 3), num(w, 4)),
+            _ => "PM infinite (no gain crossover)".to_string(),
+        };
+        s += &format!("margins    {gm}, {pm}\n");
+        s += &format!("poles      {}\n", poles_text(&a.poles));
+        let status = if !a.stable {
+            "UNSTABLE".to_string()
+        } else if a.jr > 1.0 + 1e-6 {
+            format!("J_R = {} > 1: control-moderation constraint violated", num(a.jr, 6))
+        } else if a.js <= 1.0 {
+            "requirement met (J_S <= 1, J_R <= 1)".to_string()
+        } else {
+            format!("requirement NOT met: J_S = {} > 1 (J_R <= 1)", num(a.js, 6))
+        };
+        s += &format!("status     {status}\n");
+        let sr = &self.search;
+        if sr.starts > 0 {
+            s += &format!(
+                "search     {} starts (seed {}), {} feasible; best start #{}: {} iterations, {}; {} norm evaluations in all; {:.0} ms\n",
+                sr.starts,
+                sr.seed.unwrap_or(0),
+                sr.feasible_starts,
+                sr.best_start.unwrap_or(0),
+                sr.iterations,
+                sr.termination,
+                sr.evaluations,
+                self.seconds * 1e3
+            );
+        }
+        for w in &self.warnings {
+            s += &format!("warning    {w}\n");
+        }
+        s
+    }
+
+    pub fn render(&self, f: ReportFormat) -> String {
+        match f {
+            ReportFormat::Text => self.text(),
+            ReportFormat::Json => serde_json::to_string_pretty(&self.json()).expect("serialisable") + "\n",
+            ReportFormat::Toml => self.toml(),
+        }
+    }
+}
+
+fn poles_text(poles: &[PoleInfo]) -> String {
+    let mut parts = Vec::new();
+    for p in poles {
+        if p.im < 0.0 {
+            continue;
+        }
+        if p.im == 0.0 {
+            parts.push(num(p.re, 4));
+        } else {
+            parts.push(format!("{}±{}j (ζ {})", num(p.re, 4), num(p.im, 4), num(p.damping, 3)));
+        }
+    }
+    parts.join(", ")
+}

@@ -1,0 +1,121 @@
+//! Turning arguments and files into library objects.
+
+use crate::cli::{OutputArgs, ProblemArgs, ReportFormat};
+use crate::exit::bad_input;
+use crate::io::read_text;
+use crate::models::load_model;
+use anyhow::Result;
+use attune::arch::{Arch, ControlLaw};
+use attune::spec::requirement::BUILTIN;
+use attune::spec::{Model, Requirement};
+use attune::tuning::{AxisPlant, Problem};
+use std::path::Path;
+
+/// Resolves `--req`: a shipped name, or a requirement file.
+pub fn load_requirement(arg: &str) -> Result<Requirement> {
+    if let Some(r) = Requirement::builtin(arg) {
+        return Ok(r);
+    }
+    let path = Path::new(arg);
+    if !path.exists() && !arg.ends_with(".toml") && !arg.contains('/') {
+        return Err(bad_input(format!(
+            "--req: unknown requirement `{arg}`: use one of {} or a requirement file",
+            BUILTIN.join(", ")
+        )));
+    }
+    let text = read_text(path)?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| arg.to_string());
+    Requirement::parse(&text, &stem).map_err(|e| bad_input(format!("{}: {e}", path.display())))
+}
+
+/// A loaded model and its single-axis plant.
+pub struct Loaded {
+    pub model: Model,
+    pub plant: AxisPlant,
+}
+
+pub fn load_plant(path: &Path) -> Result<Loaded> {
+    let model = load_model(path)?;
+    let plant = AxisPlant::from_lti(&model.lti).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    Ok(Loaded { model, plant })
+}
+
+/// Builds the synthesis problem.
+pub fn build_problem(
+    plant: &AxisPlant,
+    arch: Arch,
+    args: &ProblemArgs,
+    req: &Requirement,
+    model_path: &Path,
+) -> Result<Problem> {
+    let law = ControlLaw::new(arch)
+        .with_deriv_filter(args.deriv_filter)
+        .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
+    if !(1..=10).contains(&args.pade) {
+        return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.pade)));
+    }
+    Problem::new(plant.clone(), law, req.ws, req.wr, args.pade)
+        .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))
+}
+
+/// The requested output format: explicit, else from -o's extension, else text.
+pub fn report_format(out: &OutputArgs) -> ReportFormat {
+    if let Some(f) = out.format {
+        return f;
+    }
+    match out.output.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
+        Some("toml") => ReportFormat::Toml,
+        Some("json") => ReportFormat::Json,
+        _ => ReportFormat::Text,
+    }
+}
+
+/// Parses `--fix` values into fixed gains.
+pub fn parse_fix(arch: Arch, items: &[String]) -> Result<[Option<f64>; 4]> {
+    let mut fixed = [None; 4];
+    for item in items.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, val) = item
+            .split_once('=')
+            .ok_or_else(|| bad_input(format!("--fix `{item}`: expected GAIN=VALUE, e.g. --fix kd=0")))?;
+        let i = gain_index(arch, "--fix", name.trim())?;
+        let v: f64 = val.trim().parse().map_err(|_| bad_input(format!("--fix {name}: `{val}` is not a number")))?;
+        if !v.is_finite() || v < 0.0 {
+            return Err(bad_input(format!("--fix {name}: {v} must be finite and >= 0")));
+        }
+        fixed[i] = Some(v);
+    }
+    Ok(fixed)
+}
+
+/// Parses `--bound` values.
+pub fn parse_bounds(arch: Arch, items: &[String], fixed: &[Option<f64>; 4]) -> Result<[(f64, f64); 4]> {
+    let mut bounds = [attune::tuning::param::DEFAULT_BOUNDS; 4];
+    for item in items.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, range) = item
+            .split_once('=')
+            .ok_or_else(|| bad_input(format!("--bound `{item}`: expected GAIN=LO:HI, e.g. --bound kr=1:20")))?;
+        let i = gain_index(arch, "--bound", name.trim())?;
+        let (lo, hi) =
+            range.split_once(':').ok_or_else(|| bad_input(format!("--bound {name}: expected LO:HI, got `{range}`")))?;
+        let lo: f64 = lo.trim().parse().map_err(|_| bad_input(format!("--bound {name}: `{lo}` is not a number")))?;
+        let hi: f64 = hi.trim().parse().map_err(|_| bad_input(format!("--bound {name}: `{hi}` is not a number")))?;
+        if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+            return Err(bad_input(format!("--bound {name}: need 0 < LO < HI (gains are positive), got {lo}:{hi}")));
+        }
+        if fixed[i].is_some() {
+            return Err(bad_input(format!("--bound {name}: the gain is also fixed with --fix")));
+        }
+        bounds[i] = (lo, hi);
+    }
+    Ok(bounds)
+}
+
+fn gain_index(arch: Arch, flag: &str, name: &str) -> Result<usize> {
+    arch.gain_index(name).ok_or_else(|| {
+        bad_input(format!(
+            "{flag}: `{name}` is not a gain of the {} law (its gains are {})",
+            arch.name(),
+            arch.gain_names().join(", ")
+        ))
+    })
+}
