@@ -414,7 +414,13 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
     let mut mu: f64 = 10.0;
     let mut radius: f64 = 2.0;
     let mut history: Vec<f64> = Vec::new();
-    for _iter in 0..opts.max_iter {
+    // An infeasible run that would stop raises the penalty tenfold (an exact penalty restores
+    // feasibility once μ exceeds the multiplier) and gets a fresh budget, a few times.
+    let mut budget = opts.max_iter;
+    let mut escalations = 0;
+    let mut sqp_iterations = 0;
+    while sqp_iterations < budget {
+        sqp_iterations += 1;
         iterations += 1;
         if !active.is_empty() {
             b = lagrangian_hessian(problem, param, &mut rn.resp, &x, &active);
@@ -443,14 +449,24 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         let pred = phi0 - model;
         let dnorm = d.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
         let feasible = pt.jr <= 1.0 + opts.feas_tol;
+        history.push(phi0);
+        let stalled = history.len() > 5 && history[history.len() - 6] - phi0 <= opts.stall_tol * phi0;
+        let stuck = pred <= opts.tol * phi0.max(1.0) || dnorm < 1e-10 || stalled;
+        if !feasible && stuck && escalations < 4 {
+            escalations += 1;
+            mu *= 10.0;
+            radius = radius.max(1.0);
+            history.clear();
+            budget = sqp_iterations + opts.max_iter / 2;
+            continue;
+        }
         if feasible && pred <= opts.tol * phi0.max(1.0) {
             return finish(&rn, &pt, iterations, Termination::Converged, &trace);
         }
         if dnorm < 1e-10 {
             return finish(&rn, &pt, iterations, Termination::StepTolerance, &trace);
         }
-        history.push(phi0);
-        if feasible && history.len() > 5 && history[history.len() - 6] - phi0 <= opts.stall_tol * phi0 {
+        if feasible && stalled {
             return finish(&rn, &pt, iterations, Termination::Stalled, &trace);
         }
         // --- Line search on the exact penalty, with a second-order correction ------------
@@ -511,6 +527,14 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         let Some(next) = accepted else {
             radius = 0.25 * dnorm;
             if radius < 1e-9 {
+                if pt.jr > 1.0 + opts.feas_tol && escalations < 4 {
+                    escalations += 1;
+                    mu *= 10.0;
+                    radius = 1.0;
+                    history.clear();
+                    budget = sqp_iterations + opts.max_iter / 2;
+                    continue;
+                }
                 return finish(&rn, &pt, iterations, Termination::NoProgress, &trace);
             }
             continue;
@@ -527,6 +551,10 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
         };
         if nu + 0.1 > mu {
             mu = 2.0 * nu + 0.1;
+        }
+        if pt.jr > 1.0 + opts.feas_tol && next.jr > pt.jr {
+            // The step traded feasibility for J_S: the penalty is too weak.
+            mu *= 2.0;
         }
         active = s_mult
             .iter()

@@ -1,0 +1,122 @@
+//! `tune` and `tune analyze` through the real binary: outputs, round trips, errors, exit codes.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn tune() -> Command {
+    Command::cargo_bin("tune").unwrap()
+}
+
+#[test]
+fn tune_writes_a_gains_file_that_analyze_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c_h.toml");
+    tune().args(["--arch", "cascade", "--req", "hbw", "data/pitch.toml", "-o"]).arg(&out).assert().success();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("arch = \"cascade\"") && text.contains("[gains]") && text.contains("[report]"), "{text}");
+    let v: serde_json::Value = serde_json::from_slice(
+        &tune()
+            .args(["analyze", "--req", "hbw", "--format", "json", "--gains"])
+            .arg(&out)
+            .arg("data/pitch.toml")
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    assert_eq!(v["arch"], "cascade");
+    assert!(v["js"].as_f64().unwrap() < 0.9, "{v}");
+    // No temporary file is left behind.
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn json_has_the_documented_keys() {
+    let out = tune().args(["--arch", "pi", "--req", "lbw", "--format", "json", "data/pitch.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "arch", "requirement", "ws", "wr", "gains", "js", "jr", "js_exact", "jr_exact", "drb_rad_s", "omega_t_rad_s",
+        "drp_db", "gain_margin_db", "phase_margin_deg", "met", "iterations", "evaluations", "termination", "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    for k in ["kr", "kw", "ki", "kwi"] {
+        assert!(v["gains"][k].as_f64().unwrap() > 0.0);
+    }
+    for k in ["k", "p", "z"] {
+        assert!(v["ws"][k].is_number() && v["wr"][k].is_number());
+    }
+}
+
+#[test]
+fn fixing_kd_gives_c_l_d0() {
+    let out = tune().args(["--arch", "cascade", "--req", "lbw", "--fix", "kd=0", "--format", "json", "data/pitch.toml"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["gains"]["kd"], 0.0);
+    assert!(v["js"].as_f64().unwrap() <= 0.9997 + 1e-9);
+}
+
+#[test]
+fn infeasible_requirement_exits_3() {
+    // An unstable rate loop must be stabilised with K_P ~ 1; with K̃_R held above 5 that
+    // makes |R| far above the 0.001 this requirement allows.
+    tune()
+        .args(["--arch", "cascade", "--req", "tests/data/req_strict.toml", "--bound", "kr=5:10", "tests/data/unstable_rate.toml"])
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("no start found stabilising gains"));
+}
+
+#[test]
+fn bad_requirements_and_flags_exit_2_with_one_line() {
+    let cases: [(&[&str], &str); 9] = [
+        (&["--arch", "cascade", "--req", "mbw", "data/pitch.toml"], "unknown requirement `mbw`"),
+        (&["--arch", "cascade", "--req", "tests/data/bad/req_unknown_key.toml", "data/pitch.toml"], "sensitivity.slope"),
+        (&["--arch", "cascade", "--req", "tests/data/bad/req_hf.toml", "data/pitch.toml"], "sensitivity.hf_db"),
+        (&["--arch", "cascade", "--req", "hbw", "--fix", "kw=0", "data/pitch.toml"], "not a gain of the cascade law"),
+        (&["--arch", "cascade", "--req", "hbw", "--bound", "kr=20:1", "data/pitch.toml"], "0 < LO < HI"),
+        (&["--arch", "cascade", "--req", "hbw", "--pade", "11", "data/pitch.toml"], "--pade"),
+        (&["--arch", "cascade", "--req", "hbw", "tests/data/biproper.toml"], "--deriv-filter"),
+        (&["--arch", "cascade", "--req", "hbw", "tests/data/bad/nan_num.toml"], "tf.num[0]"),
+        (&["analyze", "--arch", "pi", "--req", "hbw", "--gains", "kp=1", "data/pitch.toml"], "--gains"),
+    ];
+    for (args, want) in cases {
+        let out = tune().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected '{want}' in {err}");
+    }
+}
+
+#[test]
+fn unwritable_output_exits_4_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("no/such/dir/g.toml");
+    tune().args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "-o"]).arg(&target).assert().code(4);
+    assert!(!target.exists());
+}
+
+#[test]
+fn analyze_exit_status_follows_the_requirement() {
+    // Table 3's C_H on pitch.toml: J_S = 1.08 > 1, J_R = 0.62 -> 1.
+    tune()
+        .args(["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=0.142,ki=0.287,kd=0.00263,kr=12.5", "data/pitch.toml"])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("NOT met"));
+    // An unstable gain set -> 3.
+    tune()
+        .args(["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=5,ki=5,kd=0.5,kr=100", "data/pitch.toml"])
+        .assert()
+        .code(3)
+        .stdout(predicate::str::contains("UNSTABLE"));
+}
+
+#[test]
+fn help_teaches() {
+    tune().arg("--help").assert().success().stdout(predicate::str::contains("tune --arch cascade --req hbw").and(predicate::str::contains("Exit status")));
+    tune().args(["analyze", "--help"]).assert().success().stdout(predicate::str::contains("kp=0.142"));
+}
