@@ -23,12 +23,39 @@
 
 pub mod arch;
 pub mod error;
+pub mod export;
 pub mod linalg;
 pub mod lti;
 pub mod metrics;
 pub mod norm;
+pub mod plot;
+pub mod response;
 pub mod spec;
 pub mod tuning;
 pub mod weights;
 
 pub use error::{Error, Result, SpecError};
+
+/// `x` with `sig` significant digits: fixed notation for magnitudes in [1e-3, 1e7), scientific
+/// otherwise (used in labels).
+pub fn fmt_num(x: f64, sig: usize) -> String {
+    if !x.is_finite() {
+        return if x.is_nan() {
+            "nan".into()
+        } else if x > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-3..7).contains(&mag) {
+        let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{:.*e}", sig.saturating_sub(1), x)
+    }
+}

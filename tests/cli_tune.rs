@@ -37,8 +37,25 @@ fn json_has_the_documented_keys() {
     assert_eq!(out.status.code(), Some(0));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
-        "arch", "requirement", "ws", "wr", "gains", "js", "jr", "js_exact", "jr_exact", "drb_rad_s", "omega_t_rad_s",
-        "drp_db", "gain_margin_db", "phase_margin_deg", "met", "iterations", "evaluations", "termination", "seconds",
+        "arch",
+        "requirement",
+        "ws",
+        "wr",
+        "gains",
+        "js",
+        "jr",
+        "js_exact",
+        "jr_exact",
+        "drb_rad_s",
+        "omega_t_rad_s",
+        "drp_db",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "met",
+        "iterations",
+        "evaluations",
+        "termination",
+        "seconds",
     ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
@@ -52,7 +69,10 @@ fn json_has_the_documented_keys() {
 
 #[test]
 fn fixing_kd_gives_c_l_d0() {
-    let out = tune().args(["--arch", "cascade", "--req", "lbw", "--fix", "kd=0", "--format", "json", "data/pitch.toml"]).output().unwrap();
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "lbw", "--fix", "kd=0", "--format", "json", "data/pitch.toml"])
+        .output()
+        .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["gains"]["kd"], 0.0);
     assert!(v["js"].as_f64().unwrap() <= 0.9997 + 1e-9);
@@ -63,7 +83,15 @@ fn infeasible_requirement_exits_3() {
     // An unstable rate loop must be stabilised with K_P ~ 1; with K̃_R held above 5 that
     // makes |R| far above the 0.001 this requirement allows.
     tune()
-        .args(["--arch", "cascade", "--req", "tests/data/req_strict.toml", "--bound", "kr=5:10", "tests/data/unstable_rate.toml"])
+        .args([
+            "--arch",
+            "cascade",
+            "--req",
+            "tests/data/req_strict.toml",
+            "--bound",
+            "kr=5:10",
+            "tests/data/unstable_rate.toml",
+        ])
         .assert()
         .code(3)
         .stderr(predicate::str::contains("no start found stabilising gains"));
@@ -73,7 +101,10 @@ fn infeasible_requirement_exits_3() {
 fn bad_requirements_and_flags_exit_2_with_one_line() {
     let cases: [(&[&str], &str); 9] = [
         (&["--arch", "cascade", "--req", "mbw", "data/pitch.toml"], "unknown requirement `mbw`"),
-        (&["--arch", "cascade", "--req", "tests/data/bad/req_unknown_key.toml", "data/pitch.toml"], "sensitivity.slope"),
+        (
+            &["--arch", "cascade", "--req", "tests/data/bad/req_unknown_key.toml", "data/pitch.toml"],
+            "sensitivity.slope",
+        ),
         (&["--arch", "cascade", "--req", "tests/data/bad/req_hf.toml", "data/pitch.toml"], "sensitivity.hf_db"),
         (&["--arch", "cascade", "--req", "hbw", "--fix", "kw=0", "data/pitch.toml"], "not a gain of the cascade law"),
         (&["--arch", "cascade", "--req", "hbw", "--bound", "kr=20:1", "data/pitch.toml"], "0 < LO < HI"),
@@ -103,7 +134,16 @@ fn unwritable_output_exits_4_and_leaves_nothing() {
 fn analyze_exit_status_follows_the_requirement() {
     // Table 3's C_H on pitch.toml: J_S = 1.08 > 1, J_R = 0.62 -> 1.
     tune()
-        .args(["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=0.142,ki=0.287,kd=0.00263,kr=12.5", "data/pitch.toml"])
+        .args([
+            "analyze",
+            "--arch",
+            "cascade",
+            "--req",
+            "hbw",
+            "--gains",
+            "kp=0.142,ki=0.287,kd=0.00263,kr=12.5",
+            "data/pitch.toml",
+        ])
         .assert()
         .code(1)
         .stdout(predicate::str::contains("NOT met"));
@@ -117,6 +157,10 @@ fn analyze_exit_status_follows_the_requirement() {
 
 #[test]
 fn help_teaches() {
-    tune().arg("--help").assert().success().stdout(predicate::str::contains("tune --arch cascade --req hbw").and(predicate::str::contains("Exit status")));
+    tune()
+        .arg("--help")
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("tune --arch cascade --req hbw").and(predicate::str::contains("Exit status")));
     tune().args(["analyze", "--help"]).assert().success().stdout(predicate::str::contains("kp=0.142"));
 }

@@ -11,6 +11,7 @@ pub mod connect;
 pub mod freq;
 pub mod pade;
 pub mod poly;
+pub mod sim;
 pub mod ss;
 pub mod tf;
 pub mod zeros;

@@ -1,5 +1,6 @@
 //! Structured H∞ synthesis of the attitude gains (paper §VII).
 
+pub mod axes;
 pub mod closed_loop;
 pub mod loops;
 pub mod optimizer;

@@ -122,6 +122,23 @@ pub struct ProblemArgs {
     pub deriv_filter: Option<f64>,
 }
 
+/// Figures (`--plot DIR`) and the reference filter of the step figure.
+#[derive(Args, Debug, Clone)]
+pub struct PlotArgs {
+    /// Write sensitivity.svg, complementary.svg, control.svg, loop.svg and step.svg into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Natural frequency ω_n (rad/s) of the reference filter F_θ(s) of eq 49 (step figure).
+    #[arg(long, default_value_t = 20.0, value_name = "RAD_S")]
+    pub filter_wn: f64,
+    /// Damping ξ of the reference filter.
+    #[arg(long, default_value_t = 1.0, value_name = "XI")]
+    pub filter_xi: f64,
+    /// Length of the step response (s).
+    #[arg(long, default_value_t = 2.0, value_name = "S")]
+    pub step_time: f64,
+}
+
 /// Where and how to write the report.
 #[derive(Args, Debug, Clone)]
 pub struct OutputArgs {
@@ -133,11 +150,60 @@ pub struct OutputArgs {
     pub output: Option<PathBuf>,
 }
 
+/// A body axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AxisArg {
+    Roll,
+    Pitch,
+    Yaw,
+}
+
+impl From<AxisArg> for attune::spec::Axis {
+    fn from(a: AxisArg) -> Self {
+        match a {
+            AxisArg::Roll => attune::spec::Axis::Roll,
+            AxisArg::Pitch => attune::spec::Axis::Pitch,
+            AxisArg::Yaw => attune::spec::Axis::Yaw,
+        }
+    }
+}
+
+/// Autopilot export.
+#[derive(Args, Debug, Clone)]
+pub struct ExportArgs {
+    /// Write the gains for the autopilot: `--emit px4 FILE.params` (a QGroundControl parameter
+    /// file) or `--emit px4-shell FILE` (`param set` lines). Cascade law only. Repeatable.
+    #[arg(long, num_args = 2, value_names = ["FORMAT", "FILE"], action = clap::ArgAction::Append)]
+    pub emit: Vec<String>,
+    /// The axis of a single-axis model, for --emit (default: the model file's `axis` key).
+    #[arg(long, value_enum)]
+    pub axis: Option<AxisArg>,
+}
+
 #[derive(Args, Debug)]
 pub struct TuneArgs {
     /// The identified single-axis model (TOML model file).
-    #[arg(value_name = "MODEL", required = true)]
+    #[arg(value_name = "MODEL", required_unless_present_any = ["roll", "pitch", "yaw"], conflicts_with_all = ["roll", "pitch", "yaw"])]
     pub model: Option<PathBuf>,
+    /// Three-axis tuning: the roll model (with --pitch and --yaw). Writes one gains file with
+    /// K̃_R per axis and the diagonal K_R of the nonlinear law.
+    #[arg(long, value_name = "MODEL")]
+    pub roll: Option<PathBuf>,
+    /// Three-axis tuning: the pitch model.
+    #[arg(long, value_name = "MODEL")]
+    pub pitch: Option<PathBuf>,
+    /// Three-axis tuning: the yaw model.
+    #[arg(long, value_name = "MODEL")]
+    pub yaw: Option<PathBuf>,
+    /// Requirement of the roll axis (default: --req).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub req_roll: Option<String>,
+    /// Requirement of the pitch axis (default: --req).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub req_pitch: Option<String>,
+    /// Requirement of the yaw axis (default: --req).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub req_yaw: Option<String>,
     #[command(flatten)]
     pub problem: ProblemArgs,
     /// Fix gains, e.g. `--fix kd=0` (the paper's C_L^D0); repeatable or comma-separated.
@@ -154,19 +220,32 @@ pub struct TuneArgs {
     pub seed: u64,
     #[command(flatten)]
     pub output: OutputArgs,
+    #[command(flatten)]
+    pub plot: PlotArgs,
+    #[command(flatten)]
+    pub export: ExportArgs,
 }
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
-    /// The single-axis model (TOML model file).
+    /// The single-axis model (TOML model file). After `--compare A B …`, the last file named is
+    /// the model.
     #[arg(value_name = "MODEL")]
-    pub model: PathBuf,
+    pub model: Option<PathBuf>,
     /// Gains: a gains file written by `tune`, or inline `kp=..,ki=..,kd=..,kr=..`
     /// (cascade) / `kr=..,kw=..,ki=..,kwi=..` (PI-like).
-    #[arg(long, value_name = "FILE|NAME=VALUE,...")]
-    pub gains: String,
+    #[arg(long, value_name = "FILE|NAME=VALUE,...", required_unless_present = "compare")]
+    pub gains: Option<String>,
+    /// Further gains files to report and draw on the same figures (the paper's Figs 8–10
+    /// compare C_L, C_L^D0, G_L and C_H); each is labelled by its file name.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    pub compare: Vec<PathBuf>,
     #[command(flatten)]
     pub problem: ProblemArgs,
     #[command(flatten)]
     pub output: OutputArgs,
+    #[command(flatten)]
+    pub plot: PlotArgs,
+    #[command(flatten)]
+    pub export: ExportArgs,
 }

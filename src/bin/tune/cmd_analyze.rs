@@ -42,48 +42,162 @@ pub fn load_gains(
     Ok((g, None))
 }
 
+/// One gain set to analyse.
+struct Entry {
+    label: String,
+    gains: attune::arch::Gains,
+    deriv_filter: Option<f64>,
+}
+
 pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
-    let loaded = load_plant(&args.model)?;
-    let (gains, file_filter) = load_gains(&args.gains, args.problem.arch.map(Into::into), loaded.model.axis)?;
+    let mut compare = args.compare.clone();
+    let model_path = match &args.model {
+        Some(m) => m.clone(),
+        // `--compare a.toml b.toml model.toml`: the positional was taken by --compare.
+        None => compare.pop().ok_or_else(|| bad_input("missing MODEL (see tune analyze --help)"))?,
+    };
+    let loaded = load_plant(&model_path)?;
+    let arch_arg: Option<Arch> = args.problem.arch.map(Into::into);
+    let mut entries = Vec::new();
+    if let Some(g) = &args.gains {
+        let (gains, f) = load_gains(g, arch_arg, loaded.model.axis)?;
+        let label = if Path::new(g).exists() { stem(Path::new(g)) } else { "gains".to_string() };
+        entries.push(Entry { label, gains, deriv_filter: f });
+    }
+    for path in &compare {
+        let (gains, f) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
+        entries.push(Entry { label: stem(path), gains, deriv_filter: f });
+    }
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
-    let mut pargs = args.problem.clone();
-    if pargs.deriv_filter.is_none() {
-        pargs.deriv_filter = file_filter;
+    let fmt = report_format(&args.output);
+    if entries.len() > 1 && fmt == crate::cli::ReportFormat::Toml {
+        return Err(bad_input("--format toml writes one gains file; use text or json with --compare"));
     }
-    let problem = build_problem(&loaded.plant, gains.arch, &pargs, &req, &args.model)?;
-    let t0 = Instant::now();
-    let a = analyze(&problem, &gains).map_err(|e| bad_input(format!("{e}")))?;
-    let seconds = t0.elapsed().as_secs_f64();
-    let warnings = Report::delay_warnings(&problem, &a);
-    let report = Report {
-        model: &args.model.display().to_string(),
-        model_name: loaded.model.name.as_deref(),
-        axis: loaded.model.axis,
-        requirement: &req,
-        problem: &problem,
-        analysis: &a,
-        search: Search {
-            iterations: 0,
-            evaluations: 1,
-            termination: "none (analysis of given gains)".into(),
-            starts: 0,
-            seed: None,
-            best_start: None,
-            feasible_starts: 0,
-        },
-        seconds,
-        warnings,
+    let mut reports = Vec::new();
+    let mut problems = Vec::new();
+    let mut analyses = Vec::new();
+    let mut status = Exit::Ok;
+    for e in &entries {
+        let mut pargs = args.problem.clone();
+        if pargs.deriv_filter.is_none() {
+            pargs.deriv_filter = e.deriv_filter;
+        }
+        let problem = build_problem(&loaded.plant, e.gains.arch, &pargs, &req, &model_path)?;
+        let t0 = Instant::now();
+        let a = analyze(&problem, &e.gains).map_err(|err| bad_input(format!("{err}")))?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let s = if !a.stable || a.jr > 1.0 + 1e-6 {
+            Exit::Infeasible
+        } else if a.js <= 1.0 {
+            Exit::Ok
+        } else {
+            Exit::NotMet
+        };
+        // The worst status of all designs.
+        status = worst(status, s);
+        reports.push((e.label.clone(), seconds));
+        problems.push(problem);
+        analyses.push(a);
+    }
+    let model = model_path.display().to_string();
+    let mut texts = Vec::new();
+    let mut jsons = Vec::new();
+    let mut warnings_all = Vec::new();
+    for ((label, seconds), (problem, a)) in reports.iter().zip(problems.iter().zip(&analyses)) {
+        let warnings = Report::delay_warnings(problem, a);
+        let report = Report {
+            model: &model,
+            model_name: loaded.model.name.as_deref(),
+            axis: loaded.model.axis,
+            requirement: &req,
+            problem,
+            analysis: a,
+            search: Search {
+                iterations: 0,
+                evaluations: 1,
+                termination: "none (analysis of given gains)".into(),
+                starts: 0,
+                seed: None,
+                best_start: None,
+                feasible_starts: 0,
+            },
+            seconds: *seconds,
+            warnings: warnings.clone(),
+        };
+        warnings_all.extend(warnings.into_iter().map(|w| format!("{label}: {w}")));
+        if entries.len() > 1 {
+            texts.push(format!("== {label}\n{}", report.text()));
+            let mut j = report.json();
+            j["label"] = serde_json::Value::String(label.clone());
+            jsons.push(j);
+        } else {
+            texts.push(report.render(fmt));
+        }
+    }
+    let out = if entries.len() > 1 && fmt == crate::cli::ReportFormat::Json {
+        serde_json::to_string_pretty(&jsons)? + "\n"
+    } else {
+        texts.join("\n")
     };
-    crate::io::emit(args.output.output.as_deref(), &report.render(report_format(&args.output)))?;
-    for w in &report.warnings {
+    crate::io::emit(args.output.output.as_deref(), &out)?;
+    for w in &warnings_all {
         eprintln!("warning: {w}");
     }
-    Ok(if !a.stable || a.jr > 1.0 + 1e-6 {
-        Exit::Infeasible
-    } else if a.js <= 1.0 {
-        Exit::Ok
+    let targets = crate::emit::targets(&args.export)?;
+    if !targets.is_empty() {
+        if entries.len() != 1 {
+            return Err(bad_input("--emit exports one gain set; drop --compare"));
+        }
+        let axis = args.export.axis.map(Into::into).or(loaded.model.axis).ok_or_else(|| {
+            bad_input(format!(
+                "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
+                model_path.display()
+            ))
+        })?;
+        let axes = [crate::emit::ExportAxis {
+            axis,
+            gains: entries[0].gains,
+            problem: &problems[0],
+            input: loaded.model.input,
+        }];
+        let comment = format!("attune {}: gains analysed on {}", env!("CARGO_PKG_VERSION"), model_path.display());
+        for n in crate::emit::write(&targets, &axes, &comment)? {
+            eprintln!("note: {n}");
+        }
+    }
+    if let Some(dir) = &args.plot.plot {
+        let designs: Vec<crate::plots::PlotDesign> = entries
+            .iter()
+            .zip(&problems)
+            .map(|(e, p)| crate::plots::PlotDesign {
+                label: e.label.clone(),
+                plant: &loaded.plant,
+                law: p.law,
+                gains: e.gains,
+                pade: p.pade,
+            })
+            .collect();
+        let files = crate::plots::write_plots(dir, &designs, &req, crate::plots::step_options(&args.plot)?)?;
+        eprintln!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    Ok(status)
+}
+
+fn worst(a: Exit, b: Exit) -> Exit {
+    let rank = |e: Exit| match e {
+        Exit::Ok => 0,
+        Exit::NotMet => 1,
+        Exit::Infeasible => 2,
+        _ => 3,
+    };
+    if rank(b) > rank(a) {
+        b
     } else {
-        Exit::NotMet
-    })
+        a
+    }
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| p.display().to_string())
 }

@@ -1,49 +1,66 @@
-//! `tune`: synthesis of one axis.
+//! `tune`: synthesis of one axis, or of three.
 
 use crate::cli::TuneArgs;
+use crate::emit::{self, ExportAxis};
 use crate::exit::{bad_input, Exit};
 use crate::report::{Report, Search};
-use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, report_format};
+use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, report_format, Loaded};
 use anyhow::Result;
 use attune::arch::Arch;
-use attune::tuning::{tune, TuneOptions};
+use attune::spec::{Axis, Requirement};
+use attune::tuning::{tune, Problem, TuneOptions, TuneResult};
+use rayon::prelude::*;
+use std::path::PathBuf;
 use std::time::Instant;
 
-pub fn run(args: &TuneArgs) -> Result<Exit> {
-    let model_path = args.model.as_ref().ok_or_else(|| bad_input("missing MODEL (see tune --help)"))?;
-    let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
-    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
-    let req = load_requirement(req_arg)?;
-    let loaded = load_plant(model_path)?;
-    let problem = build_problem(&loaded.plant, arch, &args.problem, &req, model_path)?;
-    if args.starts == 0 {
-        return Err(bad_input("--starts must be at least 1"));
+/// One axis to tune.
+struct Job {
+    opts: TuneOptions,
+    axis: Option<Axis>,
+    model_path: PathBuf,
+    model_str: String,
+    loaded: Loaded,
+    req: Requirement,
+    problem: Problem,
+}
+
+/// Its outcome.
+struct Done {
+    res: TuneResult,
+    seconds: f64,
+}
+
+fn exit_of(res: &TuneResult) -> Exit {
+    if !res.feasible {
+        Exit::Infeasible
+    } else if res.analysis.met {
+        Exit::Ok
+    } else {
+        Exit::NotMet
     }
-    let fixed = parse_fix(arch, &args.fix)?;
-    let bounds = parse_bounds(arch, &args.bound, &fixed)?;
-    let opts = TuneOptions { starts: args.starts, seed: args.seed, fixed, bounds, ..TuneOptions::default() };
-    let t0 = Instant::now();
-    let res = tune(&problem, &opts).map_err(|e| bad_input(format!("{e}")))?;
-    let seconds = t0.elapsed().as_secs_f64();
+}
+
+fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
+    let res = &done.res;
     let best = res
         .starts
         .iter()
         .filter(|s| s.feasible)
         .min_by(|a, b| a.result.js.total_cmp(&b.result.js).then(a.index.cmp(&b.index)));
     let a = &res.analysis;
-    let mut warnings = Report::delay_warnings(&problem, a);
+    let mut warnings = Report::delay_warnings(&job.problem, a);
     if !res.feasible {
         warnings.push(format!(
             "no start found stabilising gains with J_R <= 1 (best: J_R = {}); widen --bound or relax the requirement",
             crate::fmt::num(a.jr, 6)
         ));
     }
-    let report = Report {
-        model: &model_path.display().to_string(),
-        model_name: loaded.model.name.as_deref(),
-        axis: loaded.model.axis,
-        requirement: &req,
-        problem: &problem,
+    Report {
+        model: &job.model_str,
+        model_name: job.loaded.model.name.as_deref(),
+        axis: job.axis.or(job.loaded.model.axis),
+        requirement: &job.req,
+        problem: &job.problem,
         analysis: a,
         search: Search {
             iterations: res.iterations,
@@ -54,19 +71,234 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             best_start: best.map(|s| s.index),
             feasible_starts: res.starts.iter().filter(|s| s.feasible).count(),
         },
-        seconds,
+        seconds: done.seconds,
         warnings,
-    };
-    let fmt = report_format(&args.output);
-    crate::io::emit(args.output.output.as_deref(), &report.render(fmt))?;
-    for w in &report.warnings {
-        eprintln!("warning: {w}");
     }
-    Ok(if !res.feasible {
-        Exit::Infeasible
-    } else if a.met {
-        Exit::Ok
+}
+
+pub fn run(args: &TuneArgs) -> Result<Exit> {
+    let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
+    let emit_targets = emit::targets(&args.export)?;
+    // The axes to tune: one MODEL, or --roll/--pitch/--yaw.
+    let mut specs: Vec<(Option<Axis>, PathBuf, Option<&String>)> = Vec::new();
+    if let Some(m) = &args.model {
+        specs.push((args.export.axis.map(Into::into), m.clone(), None));
+    }
+    for (axis, path, req) in [
+        (Axis::Roll, &args.roll, &args.req_roll),
+        (Axis::Pitch, &args.pitch, &args.req_pitch),
+        (Axis::Yaw, &args.yaw, &args.req_yaw),
+    ] {
+        if let Some(p) = path {
+            specs.push((Some(axis), p.clone(), req.as_ref()));
+        } else if req.is_some() {
+            return Err(bad_input(format!("--req-{} given without --{}", axis.name(), axis.name())));
+        }
+    }
+    let multi = args.model.is_none();
+    if args.starts == 0 {
+        return Err(bad_input("--starts must be at least 1"));
+    }
+    let mut jobs = Vec::new();
+    for (axis, path, req_axis) in specs {
+        let req_arg = req_axis
+            .map(String::as_str)
+            .or(args.problem.req.as_deref())
+            .ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
+        let req = load_requirement(req_arg)?;
+        let loaded = load_plant(&path)?;
+        if let (Some(a), Some(m)) = (axis, loaded.model.axis) {
+            if multi && a != m {
+                return Err(bad_input(format!(
+                    "{}: the model says axis = \"{}\" but was given as --{}",
+                    path.display(),
+                    m.name(),
+                    a.name()
+                )));
+            }
+        }
+        let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path)?;
+        let fixed = parse_fix(arch, &args.fix, axis)?;
+        let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+        let opts = TuneOptions { starts: args.starts, seed: args.seed, fixed, bounds, ..TuneOptions::default() };
+        jobs.push(Job { opts, axis, model_str: path.display().to_string(), model_path: path, loaded, req, problem });
+    }
+    // Axes are independent: tune them in parallel (each result is the same as alone).
+    let results: Vec<Result<Done>> = jobs
+        .par_iter()
+        .map(|j| {
+            let t0 = Instant::now();
+            let res = tune(&j.problem, &j.opts).map_err(|e| bad_input(format!("{}: {e}", j.model_path.display())))?;
+            Ok(Done { res, seconds: t0.elapsed().as_secs_f64() })
+        })
+        .collect();
+    let done: Vec<Done> = results.into_iter().collect::<Result<_>>()?;
+    let fmt = report_format(&args.output);
+    let mut status = Exit::Ok;
+    for d in &done {
+        status = worst(status, exit_of(&d.res));
+    }
+    let reports: Vec<Report> = jobs.iter().zip(&done).map(|(j, d)| report(j, d, args)).collect();
+    // The law's K_R from the three K̃_R (inverse of eq 25).
+    let mut k_r = None;
+    if multi && jobs.len() == 3 {
+        let kt = [done[0].res.analysis.gains.kr(), done[1].res.analysis.gains.kr(), done[2].res.analysis.gains.kr()];
+        match attune::tuning::axes::k_r(kt) {
+            Ok(k) => k_r = Some(k),
+            Err(e) => {
+                for r in &reports {
+                    eprint!("{}", r.text());
+                }
+                // Bounds that steer a retune to the nearest feasible triple.
+                let near = attune::tuning::axes::nearest_feasible(kt, 0.05);
+                let hints: Vec<String> = Axis::ALL
+                    .iter()
+                    .zip(kt.iter().zip(near))
+                    .filter(|(_, (a, b))| (*a - b).abs() > 1e-9 * a.abs())
+                    .map(|(ax, (a, b))| {
+                        if b < *a {
+                            format!("--bound {}.kr=1e-6:{}", ax.name(), crate::fmt::num(b, 4))
+                        } else {
+                            format!("--bound {}.kr={}:1e6", ax.name(), crate::fmt::num(b, 4))
+                        }
+                    })
+                    .collect();
+                let msg = format!("{e}; retune with {}", hints.join(" "));
+                return Err(crate::exit::CliError { exit: Exit::Infeasible, message: msg }.into());
+            }
+        }
+    }
+    let text = if multi { multi_output(&jobs, &done, &reports, k_r, fmt) } else { reports[0].render(fmt) };
+    crate::io::emit(args.output.output.as_deref(), &text)?;
+    for r in &reports {
+        for w in &r.warnings {
+            eprintln!("warning: {}{w}", r.axis.map(|a| format!("{}: ", a.name())).unwrap_or_default());
+        }
+    }
+    if !emit_targets.is_empty() {
+        let mut axes = Vec::new();
+        for (j, d) in jobs.iter().zip(&done) {
+            let axis = j.axis.or(j.loaded.model.axis).ok_or_else(|| {
+                bad_input(format!(
+                    "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
+                    j.model_path.display()
+                ))
+            })?;
+            axes.push(ExportAxis {
+                axis,
+                gains: d.res.analysis.gains,
+                problem: &j.problem,
+                input: j.loaded.model.input,
+            });
+        }
+        let comment = format!(
+            "attune {}: {} law, requirement(s) {}; models {}",
+            env!("CARGO_PKG_VERSION"),
+            arch.name(),
+            jobs.iter().map(|j| j.req.name.clone()).collect::<Vec<_>>().join(", "),
+            jobs.iter().map(|j| j.model_path.display().to_string()).collect::<Vec<_>>().join(", ")
+        );
+        for n in emit::write(&emit_targets, &axes, &comment)? {
+            eprintln!("note: {n}");
+        }
+    }
+    if let Some(dir) = &args.plot.plot {
+        let designs: Vec<crate::plots::PlotDesign> = jobs
+            .iter()
+            .zip(&done)
+            .map(|(j, d)| crate::plots::PlotDesign {
+                label: match j.axis {
+                    Some(a) if multi => format!("{} {} {}", a.name(), arch.name(), j.req.name),
+                    _ => format!("{} {}", arch.name(), j.req.name),
+                },
+                plant: &j.loaded.plant,
+                law: j.problem.law,
+                gains: d.res.analysis.gains,
+                pade: j.problem.pade,
+            })
+            .collect();
+        let files = crate::plots::write_plots(dir, &designs, &jobs[0].req, crate::plots::step_options(&args.plot)?)?;
+        eprintln!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    Ok(status)
+}
+
+fn multi_output(
+    jobs: &[Job],
+    done: &[Done],
+    reports: &[Report],
+    k_r: Option<[f64; 3]>,
+    fmt: crate::cli::ReportFormat,
+) -> String {
+    use crate::cli::ReportFormat;
+    match fmt {
+        ReportFormat::Text => {
+            let mut s = String::new();
+            for r in reports {
+                s += &format!("== {}\n{}\n", r.axis.map_or("axis", |a| a.name()), r.text());
+            }
+            if let Some(k) = k_r {
+                s += &format!(
+                    "K_R of the law (inverse of eq 25): roll {}, pitch {}, yaw {}\n",
+                    crate::fmt::num(k[0], 6),
+                    crate::fmt::num(k[1], 6),
+                    crate::fmt::num(k[2], 6)
+                );
+            }
+            s
+        }
+        ReportFormat::Json => {
+            let mut axes = serde_json::Map::new();
+            for r in reports {
+                axes.insert(r.axis.map_or("axis", |a| a.name()).to_string(), r.json());
+            }
+            let v = serde_json::json!({
+                "arch": jobs[0].problem.law.arch.name(),
+                "axes": axes,
+                "k_r": k_r,
+                "seconds": done.iter().map(|d| d.seconds).fold(0.0, f64::max),
+            });
+            serde_json::to_string_pretty(&v).expect("serialisable") + "\n"
+        }
+        ReportFormat::Toml => {
+            let axes: Vec<(Axis, attune::arch::Gains)> =
+                jobs.iter().zip(done).filter_map(|(j, d)| j.axis.map(|a| (a, d.res.analysis.gains))).collect();
+            let header = attune::spec::GainsHeader {
+                model: None,
+                requirement: Some(jobs.iter().map(|j| j.req.name.clone()).collect::<Vec<_>>().join(",")),
+                axis: None,
+                report: reports
+                    .iter()
+                    .flat_map(|r| {
+                        let a = r.axis.map_or("axis", |x| x.name());
+                        [
+                            (format!("{a}_js"), toml::Value::Float(r.analysis.js)),
+                            (format!("{a}_jr"), toml::Value::Float(r.analysis.jr)),
+                        ]
+                    })
+                    .collect(),
+            };
+            attune::spec::gains::write_axes(
+                jobs[0].problem.law.arch,
+                jobs[0].problem.law.deriv_filter,
+                &axes,
+                k_r,
+                &header,
+            )
+        }
+    }
+}
+
+fn worst(a: Exit, b: Exit) -> Exit {
+    let rank = |e: Exit| match e {
+        Exit::Ok => 0,
+        Exit::NotMet => 1,
+        Exit::Infeasible => 2,
+        _ => 3,
+    };
+    if rank(b) > rank(a) {
+        b
     } else {
-        Exit::NotMet
-    })
+        a
+    }
 }

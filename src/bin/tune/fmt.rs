@@ -1,27 +1,8 @@
 //! Number formatting for text output.
 
-/// `x` with `sig` significant digits: fixed notation for magnitudes in [1e-3, 1e7), scientific
-/// otherwise; `inf`/`-inf`/`nan` spelled out.
+/// `x` with `sig` significant digits (see [`attune::fmt_num`]).
 pub fn num(x: f64, sig: usize) -> String {
-    if !x.is_finite() {
-        return if x.is_nan() {
-            "nan".into()
-        } else if x > 0.0 {
-            "inf".into()
-        } else {
-            "-inf".into()
-        };
-    }
-    if x == 0.0 {
-        return "0".into();
-    }
-    let mag = x.abs().log10().floor() as i32;
-    if (-3..7).contains(&mag) {
-        let decimals = (sig as i32 - 1 - mag).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{:.*e}", sig.saturating_sub(1), x)
-    }
+    attune::fmt_num(x, sig)
 }
 
 #[cfg(test)]

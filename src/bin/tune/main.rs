@@ -5,10 +5,12 @@ mod cli;
 mod cmd_analyze;
 mod cmd_norm;
 mod cmd_tune;
+mod emit;
 mod exit;
 mod fmt;
 mod io;
 mod models;
+mod plots;
 mod report;
 mod setup;
 

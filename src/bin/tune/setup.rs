@@ -70,13 +70,32 @@ pub fn report_format(out: &OutputArgs) -> ReportFormat {
     }
 }
 
-/// Parses `--fix` values into fixed gains.
-pub fn parse_fix(arch: Arch, items: &[String]) -> Result<[Option<f64>; 4]> {
+/// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.
+fn axis_qualified<'a>(flag: &str, name: &'a str) -> Result<(Option<attune::spec::Axis>, &'a str)> {
+    match name.split_once('.') {
+        None => Ok((None, name)),
+        Some((a, g)) => {
+            let axis = attune::spec::Axis::ALL
+                .into_iter()
+                .find(|x| x.name() == a)
+                .ok_or_else(|| bad_input(format!("{flag}: `{a}` is not an axis (roll, pitch or yaw)")))?;
+            Ok((Some(axis), g))
+        }
+    }
+}
+
+/// Parses `--fix` values into fixed gains for `axis` (items `kd=0` apply to every axis,
+/// `yaw.kd=0` to one).
+pub fn parse_fix(arch: Arch, items: &[String], axis: Option<attune::spec::Axis>) -> Result<[Option<f64>; 4]> {
     let mut fixed = [None; 4];
     for item in items.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
         let (name, val) = item
             .split_once('=')
             .ok_or_else(|| bad_input(format!("--fix `{item}`: expected GAIN=VALUE, e.g. --fix kd=0")))?;
+        let (only, name) = axis_qualified("--fix", name.trim())?;
+        if only.is_some() && only != axis {
+            continue;
+        }
         let i = gain_index(arch, "--fix", name.trim())?;
         let v: f64 = val.trim().parse().map_err(|_| bad_input(format!("--fix {name}: `{val}` is not a number")))?;
         if !v.is_finite() || v < 0.0 {
@@ -87,13 +106,22 @@ pub fn parse_fix(arch: Arch, items: &[String]) -> Result<[Option<f64>; 4]> {
     Ok(fixed)
 }
 
-/// Parses `--bound` values.
-pub fn parse_bounds(arch: Arch, items: &[String], fixed: &[Option<f64>; 4]) -> Result<[(f64, f64); 4]> {
+/// Parses `--bound` values for `axis` (`kr=1:20` for every axis, `yaw.kr=1:7` for one).
+pub fn parse_bounds(
+    arch: Arch,
+    items: &[String],
+    fixed: &[Option<f64>; 4],
+    axis: Option<attune::spec::Axis>,
+) -> Result<[(f64, f64); 4]> {
     let mut bounds = [attune::tuning::param::DEFAULT_BOUNDS; 4];
     for item in items.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
         let (name, range) = item
             .split_once('=')
             .ok_or_else(|| bad_input(format!("--bound `{item}`: expected GAIN=LO:HI, e.g. --bound kr=1:20")))?;
+        let (only, name) = axis_qualified("--bound", name.trim())?;
+        if only.is_some() && only != axis {
+            continue;
+        }
         let i = gain_index(arch, "--bound", name.trim())?;
         let (lo, hi) =
             range.split_once(':').ok_or_else(|| bad_input(format!("--bound {name}: expected LO:HI, got `{range}`")))?;

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Regenerates every file under docs/figures/ that the README shows.
+#   docs/make-figures.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --locked -q
+T=target/release/tune
+out=docs/figures
+rm -rf "$out"
+mkdir -p "$out/example" "$out/paper" "$out/quad"
+
+# Worked example: tune C_H on the reference pitch model, draw it, export it for PX4.
+$T --arch cascade --req hbw data/pitch.toml -o "$out/example/c_h.toml" \
+   --plot "$out/example" --emit px4 "$out/example/c_h.params" --emit px4-shell "$out/example/c_h.sh"
+
+# The paper's Figs 8-10: the published gains of Tables 3 and 4 on one figure each.
+$T analyze --arch cascade --req lbw --gains kp=0.187,ki=0.362,kd=0.00344,kr=3.30 data/pitch.toml -o "$out/paper/C_L.toml" || true
+$T analyze --arch cascade --req lbw --gains kp=0.0646,ki=0.107,kd=0,kr=3.10 data/pitch.toml -o "$out/paper/C_L_D0.toml" || true
+$T analyze --arch pi --req lbw --gains kr=0.264,kw=0.0757,ki=0.3,kwi=0.0390 data/pitch.toml -o "$out/paper/G_L.toml" || true
+$T analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,kr=12.5 data/pitch.toml -o "$out/paper/C_H.toml" || true
+$T analyze --req lbw --compare "$out/paper/C_L.toml" "$out/paper/C_L_D0.toml" "$out/paper/G_L.toml" "$out/paper/C_H.toml" \
+   data/pitch.toml --plot "$out/paper" > "$out/paper/report.txt" || true
+
+# Three axes (illustrative roll and yaw models), one gains file and one parameter file.
+$T --arch cascade --req hbw --req-yaw lbw --roll data/roll.toml --pitch data/pitch.toml --yaw data/yaw.toml \
+   -o "$out/quad/quad.toml" --emit px4 "$out/quad/quad.params"
+echo "figures in $out"

@@ -1,0 +1,93 @@
+//! `--plot DIR`: the figures of issue 4, written as SVG files.
+
+use crate::exit::{bad_input, failure};
+use crate::io::write_atomic;
+use anyhow::Result;
+use attune::arch::{ControlLaw, Gains};
+use attune::metrics::{metrics, Metrics};
+use attune::plot::{frequency, render_svg, time};
+use attune::response::{filtered_step, frequency_curves, FrequencyCurves, StepResponse};
+use attune::spec::Requirement;
+use attune::tuning::AxisPlant;
+use std::path::{Path, PathBuf};
+
+/// Options of the step figure (the reference filter of eq 49).
+#[derive(Clone, Copy, Debug)]
+pub struct StepOptions {
+    pub omega_n: f64,
+    pub xi: f64,
+    pub t_end: f64,
+}
+
+/// Validates the step-figure options.
+pub fn step_options(a: &crate::cli::PlotArgs) -> Result<StepOptions> {
+    if !(a.filter_wn > 0.0 && a.filter_wn.is_finite()) {
+        return Err(bad_input(format!("--filter-wn: {} rad/s must be > 0", a.filter_wn)));
+    }
+    if !(a.filter_xi > 0.0 && a.filter_xi.is_finite()) {
+        return Err(bad_input(format!("--filter-xi: {} must be > 0", a.filter_xi)));
+    }
+    if !(a.step_time > 0.0 && a.step_time <= 1000.0) {
+        return Err(bad_input(format!("--step-time: {} s must be in (0, 1000]", a.step_time)));
+    }
+    Ok(StepOptions { omega_n: a.filter_wn, xi: a.filter_xi, t_end: a.step_time })
+}
+
+/// One design to draw.
+pub struct PlotDesign<'a> {
+    pub label: String,
+    pub plant: &'a AxisPlant,
+    pub law: ControlLaw,
+    pub gains: Gains,
+    pub pade: usize,
+}
+
+struct Computed {
+    label: String,
+    curves: FrequencyCurves,
+    metrics: Metrics,
+    step: StepResponse,
+}
+
+/// Writes sensitivity, complementary, control, step and loop figures into `dir`; returns the
+/// files written.
+pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: StepOptions) -> Result<Vec<PathBuf>> {
+    if designs.is_empty() {
+        return Err(bad_input("--plot: nothing to draw"));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
+    let (lo, hi) = (1e-2, 2e3);
+    let mut computed = Vec::new();
+    for d in designs {
+        let curves = frequency_curves(d.plant, &d.law, &d.gains.values, lo, hi, 1500)
+            .map_err(|e| failure(format!("--plot: {e}")))?;
+        let m = metrics(d.plant, &d.law, &d.gains.values, lo / 10.0, hi * 10.0)
+            .map_err(|e| failure(format!("--plot: {e}")))?;
+        let dt = (step.t_end / 4000.0).min(1e-3);
+        let s = filtered_step(d.plant, &d.law, &d.gains.values, d.pade, step.omega_n, step.xi, step.t_end, dt)
+            .map_err(|e| failure(format!("--plot: {e}")))?;
+        computed.push(Computed { label: d.label.clone(), curves, metrics: m, step: s });
+    }
+    let fd: Vec<frequency::Design> = computed
+        .iter()
+        .map(|c| frequency::Design { label: c.label.clone(), curves: &c.curves, metrics: &c.metrics })
+        .collect();
+    let figures = [
+        ("sensitivity.svg", frequency::sensitivity(&fd, Some(&req.ws))),
+        ("complementary.svg", frequency::complementary(&fd)),
+        ("control.svg", frequency::control(&fd, Some(&req.wr))),
+        ("loop.svg", frequency::loop_gain(&fd)),
+        ("step.svg", time::step(&computed.iter().map(|c| (c.label.clone(), &c.step)).collect::<Vec<_>>())),
+    ];
+    let mut written = Vec::new();
+    for (name, mut fig) in figures {
+        if name == "step.svg" {
+            fig.title = format!("Response to a step filtered by F_θ (ω_n = {} rad/s, ξ = {})", step.omega_n, step.xi);
+        }
+        let svg = render_svg(&fig).map_err(|e| failure(format!("{name}: {e}")))?;
+        let path = dir.join(name);
+        write_atomic(&path, svg.as_bytes())?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,3 @@
+//! Autopilot parameter files from tuned gains.
+
+pub mod px4;
