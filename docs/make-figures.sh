@@ -24,4 +24,12 @@ $T analyze --req lbw --compare "$out/paper/C_L.toml" "$out/paper/C_L_D0.toml" "$
 # Three axes (illustrative roll and yaw models), one gains file and one parameter file.
 $T --arch cascade --req hbw --req-yaw lbw --roll data/roll.toml --pitch data/pitch.toml --yaw data/yaw.toml \
    -o "$out/quad/quad.toml" --emit px4 "$out/quad/quad.params"
+# Nonlinear validation on SO(3): the paper's large doublet with C_H, and G_L's sweep.
+mkdir -p "$out/sim"
+$T simulate --gains "$out/example/c_h.toml" data/pitch.toml --scenario doublet --amplitude-deg 30 \
+   --plot "$out/sim/c_h_doublet.svg" > "$out/sim/c_h_doublet.txt"
+$T simulate --gains "$out/paper/G_L.toml" data/pitch.toml --scenario sweep --amplitude-deg 10 \
+   --plot "$out/sim/g_l_sweep.svg" > "$out/sim/g_l_sweep.txt"
+$T simulate --gains "$out/paper/C_H.toml" data/pitch.toml --scenario rotation --rotation-axis 1,1,1 --angle-deg 179 \
+   --duration 4 --plot "$out/sim/c_h_rotation.svg" > "$out/sim/c_h_rotation.txt"
 echo "figures in $out"

@@ -30,6 +30,7 @@ pub mod metrics;
 pub mod norm;
 pub mod plot;
 pub mod response;
+pub mod sim;
 pub mod spec;
 pub mod tuning;
 pub mod weights;

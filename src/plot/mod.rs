@@ -131,7 +131,12 @@ fn auto_range(p: &Panel, x: (f64, f64)) -> (f64, f64) {
     if !lo.is_finite() || !hi.is_finite() {
         return (-1.0, 1.0);
     }
-    let span = (hi - lo).max(1e-9);
+    if hi - lo <= 1e-9 + 1e-6 * lo.abs().max(hi.abs()) {
+        // A flat signal: centre it in a unit band rather than magnify rounding.
+        let c = 0.5 * (lo + hi);
+        return (c - 1.0, c + 1.0);
+    }
+    let span = hi - lo;
     (lo - 0.06 * span, hi + 0.08 * span)
 }
 

@@ -34,3 +34,40 @@ pub fn step(ds: &[(String, &StepResponse)]) -> Figure {
         panels: vec![p],
     }
 }
+
+/// A nonlinear simulation: per axis, the raw reference (dashed), the filtered reference and
+/// the attitude (ZYX Euler angles, degrees).
+pub fn simulation(r: &crate::sim::SimResult, title: &str) -> Figure {
+    let names = ["roll", "pitch", "yaw"];
+    let mut panels = Vec::new();
+    for i in 0..3 {
+        let pick = |f: &dyn Fn(&crate::sim::Sample) -> f64| {
+            r.samples.iter().map(|s| (s.t, f(s).to_degrees())).collect::<Vec<_>>()
+        };
+        let mut p = Panel { y_label: format!("{} (deg)", names[i]), ..Default::default() };
+        p.curves.push(Curve {
+            label: if i == 0 { "reference".into() } else { String::new() },
+            points: pick(&|s| s.reference[i]),
+            dashed: true,
+            color: BOUND,
+            markers: false,
+        });
+        p.curves.push(Curve {
+            label: if i == 0 { "filtered reference (eqs 50–51)".into() } else { String::new() },
+            points: pick(&|s| s.filtered[i]),
+            dashed: false,
+            color: 7,
+            markers: false,
+        });
+        p.curves.push(Curve {
+            label: if i == 0 { "attitude".into() } else { String::new() },
+            points: pick(&|s| s.attitude[i]),
+            dashed: false,
+            color: 0,
+            markers: false,
+        });
+        panels.push(p);
+    }
+    let t_end = r.samples.last().map_or(1.0, |s| s.t);
+    Figure { title: title.to_string(), x_label: "t (s)".into(), log_x: false, x_range: (0.0, t_end.max(1e-6)), panels }
+}

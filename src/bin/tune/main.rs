@@ -4,6 +4,7 @@
 mod cli;
 mod cmd_analyze;
 mod cmd_norm;
+mod cmd_simulate;
 mod cmd_tune;
 mod emit;
 mod exit;
@@ -23,6 +24,7 @@ fn run() -> anyhow::Result<Exit> {
     match &cli.command {
         Some(cli::Command::Norm(a)) => cmd_norm::run(a),
         Some(cli::Command::Analyze(a)) => cmd_analyze::run(a),
+        Some(cli::Command::Simulate(a)) => cmd_simulate::run(a),
         None => cmd_tune::run(&cli.tune),
     }
 }

@@ -1,0 +1,235 @@
+//! `tune simulate`: the nonlinear geometric laws on SO(3).
+
+use crate::cli::{Format, SimulateArgs};
+use crate::exit::{bad_input, failure, Exit};
+use crate::fmt::num;
+use crate::io::{read_text, write_atomic};
+use crate::models::load_model;
+use anyhow::Result;
+use attune::arch::Arch;
+use attune::sim::scenario::{build, parse_scenario, Options};
+use attune::sim::{simulate, AxisModel, LawGains, SimOptions};
+use attune::spec::{Axis, GainsFile};
+use std::path::Path;
+use std::time::Instant;
+
+fn triple(flag: &str, s: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|_| bad_input(format!("{flag}: `{x}` is not a number"))))
+        .collect::<Result<_>>()?;
+    if v.len() != 3 {
+        return Err(bad_input(format!("{flag}: expected three comma-separated numbers, got {}", v.len())));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+pub fn run(a: &SimulateArgs) -> Result<Exit> {
+    // Models per axis.
+    let mut models = Vec::new();
+    for (axis, path) in [(Axis::Roll, &a.roll), (Axis::Pitch, &a.pitch), (Axis::Yaw, &a.yaw)] {
+        let p = path.as_ref().or(a.model.as_ref()).ok_or_else(|| {
+            bad_input(format!("no model for the {} axis: give MODEL (all axes) or --{}", axis.name(), axis.name()))
+        })?;
+        let m = load_model(p)?;
+        let g = m.lti.to_tf().map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+        let rate = attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec())
+            .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+        models.push(AxisModel { rate, delay: g.delay() });
+    }
+    let axes_models: [AxisModel; 3] = [models[0].clone(), models[1].clone(), models[2].clone()];
+    // Gains per axis.
+    let text = read_text(&a.gains)?;
+    let file = GainsFile::parse(&text).map_err(|e| bad_input(format!("{}: {e}", a.gains.display())))?;
+    if let Some(arch) = a.arch {
+        let arch: Arch = arch.into();
+        if arch != file.arch {
+            return Err(bad_input(format!(
+                "{}: gains are for the {} law, --arch says {}",
+                a.gains.display(),
+                file.arch.name(),
+                arch.name()
+            )));
+        }
+    }
+    let per: Vec<attune::arch::Gains> = Axis::ALL
+        .iter()
+        .map(|ax| file.for_axis(Some(*ax)).map_err(|e| bad_input(format!("{}: {e}", a.gains.display()))))
+        .collect::<Result<_>>()?;
+    let kt = [per[0].kr(), per[1].kr(), per[2].kr()];
+    let k_r = attune::tuning::axes::k_r(kt).map_err(|e| bad_input(format!("{}: {e}", a.gains.display())))?;
+    let col = |i: usize| [per[0].values[i], per[1].values[i], per[2].values[i]];
+    let law = match file.arch {
+        Arch::Cascade => LawGains::Cascade {
+            k_r,
+            kp: col(0),
+            ki: col(1),
+            kd: col(2),
+            n: file.deriv_filter,
+            feedforward: a.feedforward,
+        },
+        Arch::Pi => {
+            if a.feedforward {
+                return Err(bad_input("--feedforward applies to the cascade (the PI-like law always uses ω_d)"));
+            }
+            LawGains::Pi { k_r, kw: col(1), ki: col(2), kwi: col(3) }
+        }
+    };
+    // Scenario.
+    let (scenario, file_duration) = if Path::new(&a.scenario).exists() || a.scenario.ends_with(".toml") {
+        let p = Path::new(&a.scenario);
+        parse_scenario(&read_text(p)?).map_err(|e| bad_input(format!("{}: {e}", p.display())))?
+    } else {
+        let axes = a
+            .axes
+            .split(',')
+            .map(|s| match s.trim() {
+                "roll" => Ok(0),
+                "pitch" => Ok(1),
+                "yaw" => Ok(2),
+                other => Err(bad_input(format!("--axes: unknown axis `{other}` (roll, pitch, yaw)"))),
+            })
+            .collect::<Result<Vec<usize>>>()?;
+        let opts = Options {
+            kind: a.scenario.clone(),
+            amplitude_deg: a.amplitude_deg,
+            axes,
+            half_period: a.half_period,
+            w1: a.w1,
+            w2: a.w2,
+            length: a.sweep_length,
+            axis: a.rotation_axis.as_deref().map(|s| triple("--rotation-axis", s)).transpose()?,
+            angle_deg: a.angle_deg,
+            start: a.start,
+        };
+        (build(&opts).map_err(|e| bad_input(format!("--scenario: {e}")))?, None)
+    };
+    let saturation = match a.saturation.as_str() {
+        "none" => None,
+        s => {
+            let v: f64 = s.parse().map_err(|_| bad_input(format!("--saturation: `{s}` is not a number or `none`")))?;
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(bad_input(format!("--saturation: {v} must be > 0")));
+            }
+            Some(v)
+        }
+    };
+    let inertia = a.inertia.as_deref().map(|s| triple("--inertia", s)).transpose()?;
+    if let Some(j) = inertia {
+        if j.iter().any(|&x| !(x > 0.0 && x.is_finite())) {
+            return Err(bad_input("--inertia: every entry must be > 0"));
+        }
+    }
+    let duration = a.duration.or(file_duration).unwrap_or_else(|| scenario.default_duration());
+    let opts = SimOptions { dt: a.dt, duration, filter_wn: a.filter_wn, filter_xi: a.filter_xi, saturation, inertia };
+    let t0 = Instant::now();
+    let r = simulate(&axes_models, law, &scenario, &opts).map_err(|e| bad_input(format!("{e}")))?;
+    let seconds = t0.elapsed().as_secs_f64();
+    if let Some(path) = &a.output {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record([
+            "t_s",
+            "ref_roll_deg",
+            "ref_pitch_deg",
+            "ref_yaw_deg",
+            "filt_roll_deg",
+            "filt_pitch_deg",
+            "filt_yaw_deg",
+            "roll_deg",
+            "pitch_deg",
+            "yaw_deg",
+            "p_rad_s",
+            "q_rad_s",
+            "r_rad_s",
+            "tau_roll",
+            "tau_pitch",
+            "tau_yaw",
+            "saturated",
+        ])
+        .map_err(|e| failure(e.to_string()))?;
+        for s in &r.samples {
+            let d = |x: f64| format!("{:.6}", x.to_degrees());
+            let mut row = vec![format!("{:.4}", s.t)];
+            row.extend(s.reference.iter().map(|&x| d(x)));
+            row.extend(s.filtered.iter().map(|&x| d(x)));
+            row.extend(s.attitude.iter().map(|&x| d(x)));
+            row.extend(s.rate.iter().map(|x| format!("{x:.6}")));
+            row.extend(s.torque.iter().map(|x| format!("{x:.6}")));
+            row.push(if s.saturated { "1".into() } else { "0".into() });
+            w.write_record(&row).map_err(|e| failure(e.to_string()))?;
+        }
+        let bytes = w.into_inner().map_err(|e| failure(e.to_string()))?;
+        write_atomic(path, &bytes)?;
+    }
+    if let Some(path) = &a.plot {
+        let title = format!(
+            "{} law, scenario {} ({}), reference filter ω_n = {} rad/s, ξ = {}",
+            file.arch.name(),
+            a.scenario,
+            a.axes,
+            a.filter_wn,
+            a.filter_xi
+        );
+        let svg = attune::plot::render_svg(&attune::plot::time::simulation(&r, &title))
+            .map_err(|e| failure(e.to_string()))?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    let names = ["roll", "pitch", "yaw"];
+    match a.format {
+        Format::Json => {
+            let axes: serde_json::Map<String, serde_json::Value> = names
+                .iter()
+                .zip(r.axes.iter())
+                .map(|(n, s)| (n.to_string(), serde_json::to_value(s).expect("serialisable")))
+                .collect();
+            let v = serde_json::json!({
+                "arch": file.arch.name(),
+                "k_r": k_r,
+                "axes": axes,
+                "final_error_deg": r.final_error_deg,
+                "settling_time_s": r.settling_time_s,
+                "max_orthonormality_error": r.max_orthonormality_error,
+                "max_det_error": r.max_det_error,
+                "saturated_fraction": r.saturated_fraction,
+                "samples": r.samples.len(),
+                "seconds": seconds,
+            });
+            crate::io::emit(None, &(serde_json::to_string_pretty(&v)? + "\n"))?;
+        }
+        Format::Text => {
+            let mut s = format!(
+                "{} law, K_R = ({}, {}, {}), {} samples at {} s, {} s of simulated time in {:.0} ms\n",
+                file.arch.name(),
+                num(k_r[0], 5),
+                num(k_r[1], 5),
+                num(k_r[2], 5),
+                r.samples.len(),
+                a.dt,
+                duration,
+                seconds * 1e3
+            );
+            s += "axis   commanded  rise (s)  overshoot (%)  settling (s)  RMS error (deg)  end ratio\n";
+            let o = |x: Option<f64>, d: usize| x.map_or("-".to_string(), |v| num(v, d));
+            for (n, ax) in names.iter().zip(r.axes.iter()) {
+                s += &format!(
+                    "{n:<6} {:<10} {:<9} {:<14} {:<13} {:<16} {}\n",
+                    if ax.commanded { "yes" } else { "no" },
+                    o(ax.rise_time_s, 3),
+                    o(ax.overshoot_pct, 3),
+                    o(ax.settling_time_s, 3),
+                    num(ax.rms_error_deg, 3),
+                    o(ax.end_amplitude_ratio, 3)
+                );
+            }
+            s += &format!(
+                "final attitude error {}°{}; torque saturated {:.1}% of the time; max ‖RᵀR − I‖ = {:.1e}\n",
+                num(r.final_error_deg, 3),
+                r.settling_time_s.map_or(String::new(), |t| format!(", settled (2 %) after {} s", num(t, 3))),
+                100.0 * r.saturated_fraction,
+                r.max_orthonormality_error
+            );
+            crate::io::emit(None, &s)?;
+        }
+    }
+    Ok(Exit::Ok)
+}
