@@ -88,7 +88,7 @@ pub enum Command {
     /// three. Example (the paper's large doublet):
     ///
     ///     tune simulate --gains c_h.toml data/pitch.toml --scenario doublet --amplitude-deg 30 -o run.csv --plot run.svg
-    Simulate(SimulateArgs),
+    Simulate(Box<SimulateArgs>),
     /// Report J_S, J_R, bandwidths and margins for given gains (no tuning).
     ///
     /// This is how published gains are checked, e.g. Table 3's C_H:
