@@ -32,4 +32,8 @@ $T simulate --gains "$out/paper/G_L.toml" data/pitch.toml --scenario sweep --amp
    --plot "$out/sim/g_l_sweep.svg" > "$out/sim/g_l_sweep.txt"
 $T simulate --gains "$out/paper/C_H.toml" data/pitch.toml --scenario rotation --rotation-axis 1,1,1 --angle-deg 179 \
    --duration 4 --plot "$out/sim/c_h_rotation.svg" > "$out/sim/c_h_rotation.txt"
+# The bandwidth trade-off: both laws over a grid of requirements (issue 5).
+mkdir -p "$out/sweep"
+$T sweep --arch cascade,pi data/pitch.toml --grid drb=1:12:0.5 --grid hf_db=3,6 \
+   -o "$out/sweep/tradeoff.csv" --plot "$out/sweep" 2> "$out/sweep/summary.txt"
 echo "figures in $out"

@@ -32,6 +32,7 @@ pub mod plot;
 pub mod response;
 pub mod sim;
 pub mod spec;
+pub mod sweep;
 pub mod tuning;
 pub mod weights;
 

@@ -150,6 +150,26 @@ impl ControlLaw {
         }
     }
 
+    /// `K(s)` alone (no derivatives), with `1/s` supplied: the hot path of grid evaluations.
+    #[inline]
+    pub fn row_value(&self, inv_s: C64, s: C64, g: &[f64; 4]) -> [C64; 3] {
+        let zero = C64::new(0.0, 0.0);
+        match self.arch {
+            Arch::Cascade => {
+                let [kp, ki, kd, kr] = *g;
+                let pi = inv_s * ki + kp;
+                match self.deriv_filter {
+                    None => [-pi * kr, -pi, C64::new(-kd, 0.0)],
+                    Some(n) => [-pi * kr, -pi - s * (kd * n) / (s + n), zero],
+                }
+            }
+            Arch::Pi => {
+                let [kr, kw, ki, kwi] = *g;
+                [-(inv_s * ki + 1.0) * kr, -(inv_s * (ki * kwi) + kw), zero]
+            }
+        }
+    }
+
     /// A state-space realisation of `K(s)`: inputs `[θ − θ_d, q − ω_d, q̇]`, output `u`.
     pub fn state_space(&self, g: &[f64; 4]) -> StateSpace {
         match self.arch {

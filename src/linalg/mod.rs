@@ -29,6 +29,13 @@ pub use hessenberg::Hessenberg;
 /// Complex double, used for eigenvalues and frequency responses.
 pub type C64 = num_complex::Complex64;
 
+/// `|z|` without `hypot`'s overflow guard (several times faster; finite for `|z| < 1e154`,
+/// far beyond any frequency response here). For hot loops.
+#[inline]
+pub fn cabs(z: C64) -> f64 {
+    (z.re * z.re + z.im * z.im).sqrt()
+}
+
 /// A numerical kernel failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinalgError {

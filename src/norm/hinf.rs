@@ -133,7 +133,7 @@ impl Evaluator {
         }
         let s = C64::new(0.0, omega);
         let v = if self.fr_is_siso() {
-            self.fr.eval_rational_siso(s).norm()
+            linalg::cabs(self.fr.eval_rational_siso(s))
         } else {
             crate::lti::sigma_max(&self.fr.eval_rational(s))
         };
@@ -226,9 +226,10 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     for &h in &opts.hints {
         push(&mut ev, h, 1e-2, &mut cands);
     }
-    if sigma_inf > 0.0 {
-        // With a feedthrough the response can dip at a pole and peak well beside it: add a
-        // coarse log grid over the poles' range (4 points per decade).
+    if sigma_inf > 0.0 && cands.iter().all(|c| c.1 <= sigma_inf) {
+        // Nothing beats the feedthrough yet, but the response may still dip at a pole and peak
+        // well beside it: add a coarse log grid over the poles' range (4 points per decade)
+        // rather than certify a value just above σ_max(D).
         let (lo, hi) = poles
             .iter()
             .map(|p| p.norm())
@@ -256,8 +257,10 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     let mut order: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].0 > 0.0).collect();
     order.sort_by(|&i, &j| cands[j].1.partial_cmp(&cands[i].1).unwrap_or(std::cmp::Ordering::Equal));
     let mut chosen: Vec<usize> = order.iter().take(1).copied().collect();
+    // With hints (the caller's previous peaks) one extra resonance is enough.
+    let extra = if opts.hints.is_empty() { 3 } else { 1 };
     for &i in order.iter().skip(1) {
-        if cands[i].2 < 0.3 && cands[i].1 >= 0.5 * best.1 && chosen.len() < 4 {
+        if cands[i].2 < 0.3 && cands[i].1 >= 0.5 * best.1 && chosen.len() < 1 + extra {
             chosen.push(i);
         }
     }

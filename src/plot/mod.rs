@@ -2,9 +2,10 @@
 //!
 //! A [`Figure`] is one or more stacked panels sharing an x axis (log or linear), each with
 //! labelled curves, dashed bounds, vertical markers and labelled points. The builders in
-//! [`frequency`] and [`time`] turn computed responses into figures.
+//! [`frequency`], [`time`] and [`sweep`] turn computed responses into figures.
 
 pub mod frequency;
+pub mod sweep;
 pub mod time;
 
 use crate::error::{Error, Result};
@@ -168,7 +169,8 @@ fn draw_panel(area: &Area, fig: &Figure, p: &Panel, caption: Option<&str>, last:
                     .draw_series(LineSeries::new([(x0, *v), (x1, *v)], BLACK.mix(0.35).stroke_width(1)))
                     .map_err(map_err)?;
                 // Label at the right end, above the line.
-                let xr = if fig.log_x { x1 / 1.6 } else { x1 - 0.06 * (x1 - x0) };
+                let frac = (0.012 * label.chars().count() as f64 + 0.01).min(0.6);
+                let xr = if fig.log_x { x1 / (x1 / x0).powf(frac) } else { x1 - frac * (x1 - x0) };
                 chart
                     .draw_series(std::iter::once(Text::new(
                         label.clone(),

@@ -147,6 +147,103 @@ impl Requirement {
         Ok(Requirement { name: doc.name.unwrap_or_else(|| default_name.to_string()), ws, wr, sensitivity })
     }
 
+    /// Keys that [`with_value`](Self::with_value) accepts, with their short forms.
+    pub const KEYS: [(&'static str, &'static str); 9] = [
+        ("sensitivity.drb", "drb"),
+        ("sensitivity.hf_db", "hf_db"),
+        ("sensitivity.lf_db", "lf_db"),
+        ("sensitivity.k", "sensitivity.k"),
+        ("sensitivity.p", "sensitivity.p"),
+        ("sensitivity.z", "sensitivity.z"),
+        ("control.k", "control.k"),
+        ("control.p", "control.p"),
+        ("control.z", "control.z"),
+    ];
+
+    /// The full key for a key or its short form (`drb` → `sensitivity.drb`).
+    pub fn canonical_key(key: &str) -> Option<&'static str> {
+        Self::KEYS.iter().find(|(full, short)| *full == key || *short == key).map(|(full, _)| *full)
+    }
+
+    /// The same requirement with one key changed (and the weights re-derived), validated as a
+    /// file would be. Bound keys (`drb`, `hf_db`, `lf_db`) need a requirement given by bounds;
+    /// `sensitivity.k/p/z` one given directly.
+    pub fn with_value(&self, key: &str, value: f64) -> Result<Requirement, SpecError> {
+        let full = Self::canonical_key(key).ok_or_else(|| {
+            SpecError::new(
+                key,
+                format!(
+                    "unknown requirement key (use one of {})",
+                    Self::KEYS.iter().map(|k| k.1).collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })?;
+        let mut r = self.clone();
+        let wv = |k: f64, p: f64, z: f64, table: &str| weight(table, Some(k), Some(p), Some(z));
+        match (full, self.sensitivity) {
+            (
+                "sensitivity.drb" | "sensitivity.hf_db" | "sensitivity.lf_db",
+                SensitivitySpec::Bounds { drb, hf_db, lf_db },
+            ) => {
+                let (mut d, mut h, mut l) = (drb, hf_db, lf_db);
+                match full {
+                    "sensitivity.drb" => d = value,
+                    "sensitivity.hf_db" => h = value,
+                    _ => l = value,
+                }
+                let text = format!(
+                    "[sensitivity]\ndrb = {d:?}\nhf_db = {h:?}\nlf_db = {l:?}\n[control]\nk = {:?}\np = {:?}\nz = {:?}\n",
+                    self.wr.k, self.wr.p, self.wr.z
+                );
+                let parsed = Requirement::parse(&text, &self.name)?;
+                r.ws = parsed.ws;
+                r.sensitivity = parsed.sensitivity;
+            }
+            ("sensitivity.drb" | "sensitivity.hf_db" | "sensitivity.lf_db", SensitivitySpec::Direct) => {
+                return Err(SpecError::new(full, "this requirement gives W_S directly (k, p, z), not by its bounds"));
+            }
+            ("sensitivity.k" | "sensitivity.p" | "sensitivity.z", SensitivitySpec::Direct) => {
+                let (mut k, mut p, mut z) = (self.ws.k, self.ws.p, self.ws.z);
+                match full {
+                    "sensitivity.k" => k = value,
+                    "sensitivity.p" => p = value,
+                    _ => z = value,
+                }
+                r.ws = wv(k, p, z, "sensitivity")?;
+            }
+            ("sensitivity.k" | "sensitivity.p" | "sensitivity.z", SensitivitySpec::Bounds { .. }) => {
+                return Err(SpecError::new(full, "this requirement gives W_S by its bounds (drb, hf_db, lf_db)"));
+            }
+            (_, _) => {
+                let (mut k, mut p, mut z) = (self.wr.k, self.wr.p, self.wr.z);
+                match full {
+                    "control.k" => k = value,
+                    "control.p" => p = value,
+                    _ => z = value,
+                }
+                r.wr = wv(k, p, z, "control")?;
+            }
+        }
+        Ok(r)
+    }
+
+    /// The value of a key (bounds, or weight parameters).
+    pub fn value(&self, key: &str) -> Option<f64> {
+        let full = Self::canonical_key(key)?;
+        match (full, self.sensitivity) {
+            ("sensitivity.drb", SensitivitySpec::Bounds { drb, .. }) => Some(drb),
+            ("sensitivity.hf_db", SensitivitySpec::Bounds { hf_db, .. }) => Some(hf_db),
+            ("sensitivity.lf_db", SensitivitySpec::Bounds { lf_db, .. }) => Some(lf_db),
+            ("sensitivity.k", _) => Some(self.ws.k),
+            ("sensitivity.p", _) => Some(self.ws.p),
+            ("sensitivity.z", _) => Some(self.ws.z),
+            ("control.k", _) => Some(self.wr.k),
+            ("control.p", _) => Some(self.wr.p),
+            ("control.z", _) => Some(self.wr.z),
+            _ => None,
+        }
+    }
+
     /// A requirement set shipped with attune (`hbw`, `lbw`), compiled in from `configs/`.
     pub fn builtin(name: &str) -> Option<Requirement> {
         let text = match name {

@@ -16,4 +16,4 @@ pub use optimizer::{SqpOptions, Termination};
 pub use param::Param;
 pub use plant::{AngleResponse, AxisPlant, DelayModel};
 pub use problem::{Channel, Norms, Peak, Problem, DEFAULT_PADE};
-pub use tune::{analyze, nominal_gains, tune, Analysis, StartSummary, TuneOptions, TuneResult};
+pub use tune::{analyze, nominal_gains, requested_bandwidth, tune, Analysis, StartSummary, TuneOptions, TuneResult};

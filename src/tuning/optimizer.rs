@@ -21,7 +21,7 @@
 //! minimises the spectral abscissa of the closed loop.
 
 use super::param::Param;
-use super::problem::{Channel, Norms, Peak, Problem};
+use super::problem::{Channel, Peak, Problem};
 use super::qp::solve_qp;
 use super::AngleResponse;
 use crate::norm::refine_peak_tol;
@@ -44,6 +44,9 @@ pub enum Termination {
     MaxIterations,
     /// No stabilising gains were found from this start.
     NotStabilised,
+    /// The run came within 5 % (in every gain) of a lower-index start with a clearly better
+    /// merit, and was stopped as its duplicate.
+    Duplicate,
 }
 
 impl Termination {
@@ -56,6 +59,7 @@ impl Termination {
             Termination::NoProgress => "no-progress",
             Termination::MaxIterations => "max-iterations",
             Termination::NotStabilised => "not-stabilised",
+            Termination::Duplicate => "duplicate",
         }
     }
 }
@@ -75,7 +79,7 @@ pub struct SqpOptions {
 
 impl Default for SqpOptions {
     fn default() -> Self {
-        SqpOptions { max_iter: 80, tol: 1e-9, feas_tol: 1e-7, stall_tol: 1e-5 }
+        SqpOptions { max_iter: 80, tol: 1e-9, feas_tol: 1e-7, stall_tol: 1e-4 }
     }
 }
 
@@ -140,38 +144,48 @@ struct Runner<'a> {
 }
 
 impl Runner<'_> {
-    fn evaluate(&mut self, x: &[f64], hints: Option<&Point>) -> Point {
+    /// Certified norms at `x` (no peaks yet): `hints` are the previous point's peak frequencies.
+    fn evaluate_norms(&mut self, x: &[f64], hints: Option<&Point>) -> Point {
         let gains = self.param.gains(x);
         self.evaluations += 1;
         let (hs, hr): (Vec<f64>, Vec<f64>) = match hints {
             Some(p) => (p.s_peaks.iter().map(|q| q.omega).collect(), p.r_peaks.iter().map(|q| q.omega).collect()),
             None => (Vec::new(), Vec::new()),
         };
-        let norms: Option<Norms> = self.problem.norms(&gains, &hs, &hr).ok();
-        let Some(n) = norms.filter(|n| n.stable()) else {
-            return Point {
-                x: x.to_vec(),
-                gains,
-                js: f64::INFINITY,
-                jr: f64::INFINITY,
-                js_peak: None,
-                jr_peak: None,
-                s_peaks: Vec::new(),
-                r_peaks: Vec::new(),
-            };
+        let mut pt = Point {
+            x: x.to_vec(),
+            gains,
+            js: f64::INFINITY,
+            jr: f64::INFINITY,
+            js_peak: None,
+            jr_peak: None,
+            s_peaks: Vec::new(),
+            r_peaks: Vec::new(),
         };
-        let (js, jr) = (n.js.value, n.jr.value);
-        let s_peaks =
-            self.problem.peaks(&mut self.resp, Channel::Sensitivity, &gains, Some(n.js.peak_rad_s), 0.5 * js, 8);
-        let r_peaks = self.problem.peaks(
-            &mut self.resp,
-            Channel::Control,
-            &gains,
-            Some(n.jr.peak_rad_s),
-            0.5_f64.min(0.5 * jr),
-            8,
-        );
-        Point { x: x.to_vec(), gains, js, jr, js_peak: n.js.peak_rad_s, jr_peak: n.jr.peak_rad_s, s_peaks, r_peaks }
+        if let Some(n) = self.problem.norms(&gains, &hs, &hr).ok().filter(|n| n.stable()) {
+            pt.js = n.js.value;
+            pt.jr = n.jr.value;
+            pt.js_peak = n.js.peak_rad_s;
+            pt.jr_peak = n.jr.peak_rad_s;
+        }
+        pt
+    }
+
+    /// Adds the peaks (local maxima with gradients) to an evaluated, stable point.
+    fn add_peaks(&mut self, pt: &mut Point) {
+        if !pt.js.is_finite() {
+            return;
+        }
+        let (js, jr) = (pt.js, pt.jr);
+        pt.s_peaks = self.problem.peaks(&mut self.resp, Channel::Sensitivity, &pt.gains, Some(pt.js_peak), 0.5 * js, 8);
+        pt.r_peaks =
+            self.problem.peaks(&mut self.resp, Channel::Control, &pt.gains, Some(pt.jr_peak), 0.5_f64.min(0.5 * jr), 8);
+    }
+
+    fn evaluate(&mut self, x: &[f64], hints: Option<&Point>) -> Point {
+        let mut pt = self.evaluate_norms(x, hints);
+        self.add_peaks(&mut pt);
+        pt
     }
 
     fn spectral_abscissa(&mut self, x: &[f64]) -> f64 {
@@ -278,7 +292,8 @@ fn lagrangian_gradient(
     g
 }
 
-/// The Hessian of the Lagrangian by central differences of its analytic gradient, made
+/// The Hessian of the Lagrangian by forward differences of its analytic gradient (symmetrised;
+/// an O(h) error is immaterial for a Newton-type model), made
 /// positive definite by lifting its eigenvalues (Newton-type SQP for minimax problems).
 fn lagrangian_hessian(
     problem: &Problem,
@@ -290,14 +305,13 @@ fn lagrangian_hessian(
     let m = param.dim();
     let h = 1e-4;
     let mut hm = DMatrix::<f64>::zeros(m, m);
+    let g0 = lagrangian_gradient(problem, param, resp, x, active);
     for l in 0..m {
-        let (mut a, mut b) = (x.to_vec(), x.to_vec());
+        let mut a = x.to_vec();
         a[l] += h;
-        b[l] -= h;
         let ga = lagrangian_gradient(problem, param, resp, &a, active);
-        let gb = lagrangian_gradient(problem, param, resp, &b, active);
         for k in 0..m {
-            hm[(k, l)] = (ga[k] - gb[k]) / (2.0 * h);
+            hm[(k, l)] = (ga[k] - g0[k]) / h;
         }
     }
     let sym = (&hm + hm.transpose()) * 0.5;
@@ -379,95 +393,177 @@ fn nearest(list: &[Peak], omega: f64) -> Option<&Peak> {
 
 /// Runs the SQP method from `x0` (logarithms of the free gains).
 pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions) -> LocalResult {
-    let mut rn = Runner { problem, param, resp: problem.response(), evaluations: 0 };
-    let m = param.dim();
-    let mut iterations = 0;
-    let mut x: Vec<f64> = x0.iter().enumerate().map(|(k, &v)| v.clamp(param.lo()[k], param.hi()[k])).collect();
-    let mut pt = rn.evaluate(&x, None);
-    let mut trace: Vec<TraceRow> = Vec::new();
-    let finish =
-        |rn: &Runner, pt: &Point, iterations: usize, termination: Termination, trace: &[TraceRow]| LocalResult {
-            gains: pt.gains,
-            js: pt.js,
-            jr: pt.jr,
-            js_peak: pt.js_peak,
-            jr_peak: pt.jr_peak,
-            iterations,
-            evaluations: rn.evaluations,
-            termination,
-            trace: trace.to_vec(),
-        };
-    if !pt.js.is_finite() {
-        match rn.stabilise(&x, &mut iterations) {
-            Some(xs) => {
-                x = xs;
-                pt = rn.evaluate(&x, None);
-                if !pt.js.is_finite() {
-                    return finish(&rn, &pt, iterations, Termination::NotStabilised, &trace);
-                }
-            }
-            None => return finish(&rn, &pt, iterations, Termination::NotStabilised, &trace),
-        }
-    }
-    let mut b = DMatrix::<f64>::identity(m, m);
-    let mut active: Vec<Active> = Vec::new();
-    let mut mu: f64 = 10.0;
-    let mut radius: f64 = 2.0;
-    let mut history: Vec<f64> = Vec::new();
+    let mut run = LocalRun::new(problem, param, x0, opts);
+    while run.step() {}
+    run.result()
+}
+
+/// One SQP run as a resumable state machine: [`LocalRun::step`] performs one iteration, so
+/// several starts can advance in lockstep and be compared between iterations.
+pub struct LocalRun<'a> {
+    rn: Runner<'a>,
+    opts: &'a SqpOptions,
+    x: Vec<f64>,
+    pt: Point,
+    b: DMatrix<f64>,
+    active: Vec<Active>,
+    mu: f64,
+    radius: f64,
+    history: Vec<f64>,
     // An infeasible run that would stop raises the penalty tenfold (an exact penalty restores
     // feasibility once μ exceeds the multiplier) and gets a fresh budget, a few times.
-    let mut budget = opts.max_iter;
-    let mut escalations = 0;
-    let mut sqp_iterations = 0;
-    while sqp_iterations < budget {
-        sqp_iterations += 1;
-        iterations += 1;
-        if !active.is_empty() {
-            b = lagrangian_hessian(problem, param, &mut rn.resp, &x, &active);
+    budget: usize,
+    escalations: usize,
+    sqp_iterations: usize,
+    iterations: usize,
+    trace: Vec<TraceRow>,
+    done: Option<Termination>,
+}
+
+impl<'a> LocalRun<'a> {
+    /// Evaluates the start (stabilising it first if its closed loop is unstable).
+    pub fn new(problem: &'a Problem, param: &'a Param, x0: &[f64], opts: &'a SqpOptions) -> Self {
+        let mut rn = Runner { problem, param, resp: problem.response(), evaluations: 0 };
+        let m = param.dim();
+        let mut iterations = 0;
+        let mut x: Vec<f64> = x0.iter().enumerate().map(|(k, &v)| v.clamp(param.lo()[k], param.hi()[k])).collect();
+        let mut pt = rn.evaluate(&x, None);
+        let mut done = None;
+        if !pt.js.is_finite() {
+            match rn.stabilise(&x, &mut iterations) {
+                Some(xs) => {
+                    x = xs;
+                    pt = rn.evaluate(&x, None);
+                    if !pt.js.is_finite() {
+                        done = Some(Termination::NotStabilised);
+                    }
+                }
+                None => done = Some(Termination::NotStabilised),
+            }
+        }
+        LocalRun {
+            rn,
+            opts,
+            x,
+            pt,
+            b: DMatrix::<f64>::identity(m, m),
+            active: Vec::new(),
+            mu: 10.0,
+            radius: 2.0,
+            history: Vec::new(),
+            budget: opts.max_iter,
+            escalations: 0,
+            sqp_iterations: 0,
+            iterations,
+            trace: Vec::new(),
+            done,
+        }
+    }
+
+    /// The current iterate (log gains).
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The exact-penalty merit `J_S + μ max(0, J_R − 1)` at the current iterate.
+    pub fn merit(&self) -> f64 {
+        self.pt.js + self.mu * (self.pt.jr - 1.0).max(0.0)
+    }
+
+    /// Whether the run has stopped.
+    pub fn finished(&self) -> bool {
+        self.done.is_some()
+    }
+
+    /// Stops the run from outside (e.g. a duplicate of a better start).
+    pub fn terminate(&mut self, why: Termination) {
+        if self.done.is_none() {
+            self.done = Some(why);
+        }
+    }
+
+    fn stop(&mut self, why: Termination) {
+        self.done = Some(why);
+    }
+
+    /// The outcome so far.
+    pub fn result(&self) -> LocalResult {
+        LocalResult {
+            gains: self.pt.gains,
+            js: self.pt.js,
+            jr: self.pt.jr,
+            js_peak: self.pt.js_peak,
+            jr_peak: self.pt.jr_peak,
+            iterations: self.iterations,
+            evaluations: self.rn.evaluations,
+            termination: self.done.unwrap_or(Termination::MaxIterations),
+            trace: self.trace.clone(),
+        }
+    }
+
+    /// One SQP iteration; returns whether the run goes on.
+    pub fn step(&mut self) -> bool {
+        if self.done.is_none() {
+            if self.sqp_iterations < self.budget {
+                self.iterate();
+            } else {
+                self.done = Some(Termination::MaxIterations);
+            }
+        }
+        self.done.is_none()
+    }
+
+    fn iterate(&mut self) {
+        let (problem, param, opts) = (self.rn.problem, self.rn.param, self.opts);
+        let m = param.dim();
+        self.sqp_iterations += 1;
+        self.iterations += 1;
+        if !self.active.is_empty() {
+            self.b = lagrangian_hessian(problem, param, &mut self.rn.resp, &self.x, &self.active);
         }
         // --- Tangent program ------------------------------------------------------------
-        let ns = pt.s_peaks.len();
-        let nr = pt.r_peaks.len();
-        let s_vals: Vec<f64> = pt.s_peaks.iter().map(|p| p.value).collect();
-        let r_vals: Vec<f64> = pt.r_peaks.iter().map(|p| p.value).collect();
-        let tp = Tangent { param, pt: &pt, x: &x, b: &b, mu, radius };
+        let ns = self.pt.s_peaks.len();
+        let nr = self.pt.r_peaks.len();
+        let s_vals: Vec<f64> = self.pt.s_peaks.iter().map(|p| p.value).collect();
+        let r_vals: Vec<f64> = self.pt.r_peaks.iter().map(|p| p.value).collect();
+        let tp = Tangent { param, pt: &self.pt, x: &self.x, b: &self.b, mu: self.mu, radius: self.radius };
         let sol = match tp.solve(&s_vals, &r_vals) {
             Ok(s) => s,
-            Err(_) => return finish(&rn, &pt, iterations, Termination::NoProgress, &trace),
+            Err(_) => return self.stop(Termination::NoProgress),
         };
         let d: Vec<f64> = (0..m).map(|k| sol.x[k]).collect();
         let (t, r) = (sol.x[m], sol.x[m + 1].max(0.0));
         let s_mult: Vec<(f64, f64)> =
-            pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.omega, l)).collect();
+            self.pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.omega, l)).collect();
         let r_mult: Vec<(f64, f64)> =
-            pt.r_peaks.iter().zip(&sol.multipliers[ns..ns + nr]).map(|(p, &l)| (p.omega, l)).collect();
-        let nu: f64 = r_mult.iter().map(|x| x.1).sum();
+            self.pt.r_peaks.iter().zip(&sol.multipliers[ns..ns + nr]).map(|(p, &l)| (p.omega, l)).collect();
+        let nu: f64 = r_mult.iter().map(|v| v.1).sum();
         let phi = |js: f64, jr: f64, mu: f64| js + mu * (jr - 1.0).max(0.0);
-        let phi0 = phi(pt.js, pt.jr, mu);
+        let phi0 = phi(self.pt.js, self.pt.jr, self.mu);
         // The model's value at d: max over the linearised S peaks, plus the penalty.
-        let model = t + mu * r;
+        let model = t + self.mu * r;
         let pred = phi0 - model;
         let dnorm = d.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
-        let feasible = pt.jr <= 1.0 + opts.feas_tol;
-        history.push(phi0);
-        let stalled = history.len() > 5 && history[history.len() - 6] - phi0 <= opts.stall_tol * phi0;
+        let feasible = self.pt.jr <= 1.0 + opts.feas_tol;
+        self.history.push(phi0);
+        let stalled = self.history.len() > 5 && self.history[self.history.len() - 6] - phi0 <= opts.stall_tol * phi0;
         let stuck = pred <= opts.tol * phi0.max(1.0) || dnorm < 1e-10 || stalled;
-        if !feasible && stuck && escalations < 4 {
-            escalations += 1;
-            mu *= 10.0;
-            radius = radius.max(1.0);
-            history.clear();
-            budget = sqp_iterations + opts.max_iter / 2;
-            continue;
+        if !feasible && stuck && self.escalations < 4 {
+            self.escalations += 1;
+            self.mu *= 10.0;
+            self.radius = self.radius.max(1.0);
+            self.history.clear();
+            self.budget = self.sqp_iterations + opts.max_iter / 2;
+            return;
         }
         if feasible && pred <= opts.tol * phi0.max(1.0) {
-            return finish(&rn, &pt, iterations, Termination::Converged, &trace);
+            return self.stop(Termination::Converged);
         }
         if dnorm < 1e-10 {
-            return finish(&rn, &pt, iterations, Termination::StepTolerance, &trace);
+            return self.stop(Termination::StepTolerance);
         }
         if feasible && stalled {
-            return finish(&rn, &pt, iterations, Termination::Stalled, &trace);
+            return self.stop(Termination::Stalled);
         }
         // --- Line search on the exact penalty, with a second-order correction ------------
         let mut alpha = 1.0;
@@ -476,14 +572,25 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
             v.iter().enumerate().map(|(k, &z)| z.clamp(param.lo()[k], param.hi()[k])).collect()
         };
         for attempt in 0..16 {
-            let xt = clamp((0..m).map(|k| x[k] + alpha * d[k]).collect());
-            let trial = rn.evaluate(&xt, Some(&pt));
-            let ft = phi(trial.js, trial.jr, mu);
-            if ft.is_finite() && ft <= phi0 - 1e-4 * alpha * pred.max(0.0) {
+            let xt = clamp((0..m).map(|k| self.x[k] + alpha * d[k]).collect());
+            let target = phi0 - 1e-4 * alpha * pred.max(0.0);
+            // The grid maxima bound the norms from below, so a trial they already reject is
+            // rejected without certified norms (unless it is the full step, whose peaks the
+            // second-order correction needs).
+            let gx = problem.grid_norms(&param.gains(&xt));
+            if attempt > 0 && phi(gx.0, gx.1, self.mu) > target {
+                alpha *= 0.5;
+                continue;
+            }
+            let mut trial = self.rn.evaluate_norms(&xt, Some(&self.pt));
+            let ft = phi(trial.js, trial.jr, self.mu);
+            if ft.is_finite() && ft <= target {
+                self.rn.add_peaks(&mut trial);
                 accepted = Some(trial);
                 break;
             }
             if attempt == 0 && trial.js.is_finite() {
+                self.rn.add_peaks(&mut trial);
                 // The full step was rejected: the peaks' curvature moved them off their
                 // linearisation (the Maratos effect of exact penalties). Re-solve the tangent
                 // program with the peak values seen at the trial point, shifted back by the
@@ -495,19 +602,20 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
                                 Some(q) => q.value,
                                 None => problem.peak_value(&mut rn.resp, ch, &trial.gains, p.omega),
                             };
-                            let gx = param.chain(&pt.gains, &p.grad);
+                            let gx = param.chain(&self.pt.gains, &p.grad);
                             v - (0..m).map(|k| gx[k] * d[k]).sum::<f64>()
                         })
                         .collect()
                 };
-                let sv = shift(&pt.s_peaks, &trial.s_peaks, Channel::Sensitivity, &mut rn);
-                let rv = shift(&pt.r_peaks, &trial.r_peaks, Channel::Control, &mut rn);
-                let tp = Tangent { param, pt: &pt, x: &x, b: &b, mu, radius };
+                let sv = shift(&self.pt.s_peaks, &trial.s_peaks, Channel::Sensitivity, &mut self.rn);
+                let rv = shift(&self.pt.r_peaks, &trial.r_peaks, Channel::Control, &mut self.rn);
+                let tp = Tangent { param, pt: &self.pt, x: &self.x, b: &self.b, mu: self.mu, radius: self.radius };
                 if let Ok(soc) = tp.solve(&sv, &rv) {
-                    let xs = clamp((0..m).map(|k| x[k] + soc.x[k]).collect());
-                    let t2 = rn.evaluate(&xs, Some(&pt));
-                    let f2 = phi(t2.js, t2.jr, mu);
+                    let xs = clamp((0..m).map(|k| self.x[k] + soc.x[k]).collect());
+                    let mut t2 = self.rn.evaluate_norms(&xs, Some(&self.pt));
+                    let f2 = phi(t2.js, t2.jr, self.mu);
                     if f2.is_finite() && f2 <= phi0 - 1e-4 * pred.max(0.0) {
+                        self.rn.add_peaks(&mut t2);
                         accepted = Some(t2);
                         break;
                     }
@@ -515,55 +623,54 @@ pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions
             }
             alpha *= 0.5;
         }
-        trace.push(TraceRow {
+        self.trace.push(TraceRow {
             merit: phi0,
-            js: pt.js,
-            jr: pt.jr,
+            js: self.pt.js,
+            jr: self.pt.jr,
             predicted: pred,
             step: dnorm,
             alpha: if accepted.is_some() { alpha } else { 0.0 },
-            mu,
+            mu: self.mu,
         });
         let Some(next) = accepted else {
-            radius = 0.25 * dnorm;
-            if radius < 1e-9 {
-                if pt.jr > 1.0 + opts.feas_tol && escalations < 4 {
-                    escalations += 1;
-                    mu *= 10.0;
-                    radius = 1.0;
-                    history.clear();
-                    budget = sqp_iterations + opts.max_iter / 2;
-                    continue;
+            self.radius = 0.25 * dnorm;
+            if self.radius < 1e-9 {
+                if self.pt.jr > 1.0 + opts.feas_tol && self.escalations < 4 {
+                    self.escalations += 1;
+                    self.mu *= 10.0;
+                    self.radius = 1.0;
+                    self.history.clear();
+                    self.budget = self.sqp_iterations + opts.max_iter / 2;
+                    return;
                 }
-                return finish(&rn, &pt, iterations, Termination::NoProgress, &trace);
+                return self.stop(Termination::NoProgress);
             }
-            continue;
+            return;
         };
         // --- Trust radius and penalty -----------------------------------------------------
-        radius = if alpha == 1.0 {
-            if dnorm >= 0.9 * radius {
-                (2.0 * radius).min(8.0)
+        self.radius = if alpha == 1.0 {
+            if dnorm >= 0.9 * self.radius {
+                (2.0 * self.radius).min(8.0)
             } else {
-                radius
+                self.radius
             }
         } else {
-            (alpha * dnorm).max(0.5 * radius).max(1e-6)
+            (alpha * dnorm).max(0.5 * self.radius).max(1e-6)
         };
-        if nu + 0.1 > mu {
-            mu = 2.0 * nu + 0.1;
+        if nu + 0.1 > self.mu {
+            self.mu = 2.0 * nu + 0.1;
         }
-        if pt.jr > 1.0 + opts.feas_tol && next.jr > pt.jr {
+        if self.pt.jr > 1.0 + opts.feas_tol && next.jr > self.pt.jr {
             // The step traded feasibility for J_S: the penalty is too weak.
-            mu *= 2.0;
+            self.mu *= 2.0;
         }
-        active = s_mult
+        self.active = s_mult
             .iter()
             .map(|&(w, l)| (Channel::Sensitivity, w, l))
             .chain(r_mult.iter().map(|&(w, l)| (Channel::Control, w, l)))
             .filter(|a| a.2 > 1e-10)
             .collect();
-        x = next.x.clone();
-        pt = next;
+        self.x = next.x.clone();
+        self.pt = next;
     }
-    finish(&rn, &pt, iterations, Termination::MaxIterations, &trace)
 }

@@ -72,8 +72,20 @@ pub struct Problem {
     angle: StateSpace,
     resp: AngleResponse,
     grid: Vec<f64>,
-    grid_g: Vec<C64>,
+    /// Per grid point, the gain-independent factors of the loops.
+    grid_pts: Vec<GridPoint>,
     hinf: HinfOptions,
+}
+
+/// Gain-independent quantities at one grid frequency.
+#[derive(Clone, Copy, Debug)]
+struct GridPoint {
+    s: C64,
+    inv_s: C64,
+    /// `[g_θ, s g_θ, s² g_θ]`.
+    y: [C64; 3],
+    ws: C64,
+    wr: C64,
 }
 
 /// Default Padé order: on the reference models order 3 matches the exact delay to 8e-11 (J_S,
@@ -97,8 +109,22 @@ impl Problem {
         let angle = plant.angle_ss(Some(pade))?;
         let mut resp = plant.angle_response(DelayModel::Pade(pade))?;
         let grid = frequency_grid(&plant, &ws, &wr, 320);
-        let grid_g = grid.iter().map(|&w| resp.eval(C64::new(0.0, w))).collect();
-        Ok(Problem { plant, law, ws, wr, pade, angle, resp, grid, grid_g, hinf: HinfOptions::default() })
+        let grid_g: Vec<C64> = grid.iter().map(|&w| resp.eval(C64::new(0.0, w))).collect();
+        let grid_pts = grid
+            .iter()
+            .zip(&grid_g)
+            .map(|(&w, &g)| {
+                let s = C64::new(0.0, w);
+                GridPoint {
+                    s,
+                    inv_s: C64::new(0.0, -1.0 / w),
+                    y: [g, s * g, s * s * g],
+                    ws: ws.eval(s),
+                    wr: wr.eval(s),
+                }
+            })
+            .collect();
+        Ok(Problem { plant, law, ws, wr, pade, angle, resp, grid, grid_pts, hinf: HinfOptions::default() })
     }
 
     /// The frequency grid (rad/s) used to locate peaks.
@@ -139,6 +165,17 @@ impl Problem {
         self.resp.clone()
     }
 
+    /// `(|W_S S|, |W_R R|)` at grid point `k`: `Δ = 1 − K·y`, `R = K_θ/Δ`, `S = 1 + g_θ R`.
+    #[inline]
+    fn grid_values(&self, k: usize, gains: &[f64; 4]) -> (f64, f64) {
+        let p = &self.grid_pts[k];
+        let kr = self.law.row_value(p.inv_s, p.s, gains);
+        let delta = C64::new(1.0, 0.0) - kr[0] * p.y[0] - kr[1] * p.y[1] - kr[2] * p.y[2];
+        let r = kr[0] / delta;
+        let sens = C64::new(1.0, 0.0) + p.y[0] * r;
+        (crate::linalg::cabs(p.ws * sens), crate::linalg::cabs(p.wr * r))
+    }
+
     fn weighted(&self, ch: Channel, gains: &[f64; 4], s: C64, g: C64) -> C64 {
         let p = loop_point(&self.law, gains, s, g);
         match ch {
@@ -150,7 +187,7 @@ impl Problem {
     /// `|W X(jω)|` at one frequency (evaluating the plant there).
     pub fn peak_value(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> f64 {
         let s = C64::new(0.0, omega);
-        self.weighted(ch, gains, s, resp.eval(s)).norm()
+        crate::linalg::cabs(self.weighted(ch, gains, s, resp.eval(s)))
     }
 
     /// The local peak of `|W X(jω)|` nearest to `omega`, located to 1e-7 of a 1e-3-wide
@@ -195,8 +232,15 @@ impl Problem {
         max: usize,
     ) -> Vec<Peak> {
         let n = self.grid.len();
-        let vals: Vec<f64> =
-            (0..n).map(|k| self.weighted(ch, gains, C64::new(0.0, self.grid[k]), self.grid_g[k]).norm()).collect();
+        let vals: Vec<f64> = (0..n)
+            .map(|k| {
+                let (a, b) = self.grid_values(k, gains);
+                match ch {
+                    Channel::Sensitivity => a,
+                    Channel::Control => b,
+                }
+            })
+            .collect();
         let mut out: Vec<Peak> = Vec::new();
         let step = (self.grid[1] / self.grid[0]).ln();
         for k in 0..n {
@@ -207,7 +251,9 @@ impl Problem {
                     self.grid[k]
                 } else {
                     let (w, _, _) = refine_peak_tol(
-                        |w| self.weighted(ch, gains, C64::new(0.0, w), resp.eval(C64::new(0.0, w))).norm(),
+                        |w| {
+                            crate::linalg::cabs(self.weighted(ch, gains, C64::new(0.0, w), resp.eval(C64::new(0.0, w))))
+                        },
                         self.grid[k],
                         0.5 * step,
                         1e-6,
@@ -231,6 +277,18 @@ impl Problem {
         out
     }
 
+    /// Lower bounds of `J_S` and `J_R`: the maxima of `|W_S S|` and `|W_R R|` over the grid
+    /// (rational model). Cheap (no plant evaluations); an unstable loop is not detected.
+    pub fn grid_norms(&self, gains: &[f64; 4]) -> (f64, f64) {
+        let (mut js, mut jr) = (0.0f64, 0.0f64);
+        for k in 0..self.grid.len() {
+            let (a, b) = self.grid_values(k, gains);
+            js = js.max(a);
+            jr = jr.max(b);
+        }
+        (js, jr)
+    }
+
     /// `J_S` and `J_R` with the exact delay `e^{−jωτ}`: the maximum over a dense grid (4000
     /// points) refined at every local maximum. Stability is not part of this value (it is
     /// decided on the rational model).
@@ -242,7 +300,8 @@ impl Problem {
         let step = (grid[1] / grid[0]).ln();
         let mut res = [0.0f64; 2];
         for (slot, ch) in [Channel::Sensitivity, Channel::Control].into_iter().enumerate() {
-            let mut f = |w: f64| self.weighted(ch, gains, C64::new(0.0, w), exact.eval(C64::new(0.0, w))).norm();
+            let mut f =
+                |w: f64| crate::linalg::cabs(self.weighted(ch, gains, C64::new(0.0, w), exact.eval(C64::new(0.0, w))));
             let vals: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
             let mut best = vals.iter().cloned().fold(0.0, f64::max);
             for k in 1..grid.len() - 1 {

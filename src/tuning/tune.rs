@@ -1,6 +1,6 @@
 //! Multi-start synthesis and the analysis of a gain set.
 
-use super::optimizer::{run_local, LocalResult, SqpOptions, Termination};
+use super::optimizer::{LocalResult, LocalRun, SqpOptions, Termination};
 use super::param::{Param, DEFAULT_BOUNDS};
 use super::problem::Problem;
 use crate::arch::{Arch, Gains};
@@ -53,6 +53,8 @@ pub struct StartSummary {
     pub result: LocalResult,
     /// Stable and `J_R ≤ 1 + feas_tol`.
     pub feasible: bool,
+    /// The start this one was stopped as a duplicate of.
+    pub duplicate_of: Option<usize>,
 }
 
 /// The evaluation of one gain set on one problem.
@@ -135,6 +137,29 @@ pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
     }
 }
 
+/// Two starts closer than this in every log gain (about 5 %) are heading for the same minimum.
+const DUPLICATE_RADIUS: f64 = 0.05;
+
+/// Stops every running start that is a duplicate of a lower-index start (see [`tune`]).
+fn prune_duplicates(runs: &mut [LocalRun], duplicate_of: &mut [Option<usize>]) {
+    for j in 1..runs.len() {
+        if runs[j].finished() {
+            continue;
+        }
+        let twin = (0..j).find(|&i| {
+            duplicate_of[i].is_none()
+                && runs[i].merit().is_finite()
+                // Strictly worse: two starts that have converged together both finish.
+                && runs[j].merit() > runs[i].merit() * (1.0 + 1e-6)
+                && runs[i].x().iter().zip(runs[j].x()).all(|(a, b)| (a - b).abs() < DUPLICATE_RADIUS)
+        });
+        if let Some(i) = twin {
+            duplicate_of[j] = Some(i);
+            runs[j].terminate(Termination::Duplicate);
+        }
+    }
+}
+
 /// Evaluates a gain set: certified norms, exact-delay norms, metrics and poles.
 pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
     if gains.arch != problem.law.arch {
@@ -199,16 +224,41 @@ pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
             x_nom.iter().map(|&v| v + spread * (2.0 * rng.random::<f64>() - 1.0)).collect()
         })
         .collect();
-    let run = |(k, x0): (usize, &Vec<f64>)| {
-        let result = run_local(problem, &param, x0, &opts.sqp);
-        let feasible = result.js.is_finite() && result.jr <= 1.0 + 1e-6;
-        StartSummary { index: k, result, feasible }
-    };
-    let summaries: Vec<StartSummary> = if opts.parallel {
-        starts.par_iter().enumerate().map(run).collect()
+    // The starts advance in lockstep, one SQP iteration per round; between rounds a start
+    // that has come within `DUPLICATE_RADIUS` (in every log gain) of a lower-index start with
+    // a better merit is stopped: it is heading for the same local minimum. The
+    // decisions depend only on the iterates, never on timing, so the result does not depend
+    // on the thread count.
+    let mut runs: Vec<LocalRun> = if opts.parallel {
+        starts.par_iter().map(|x0| LocalRun::new(problem, &param, x0, &opts.sqp)).collect()
     } else {
-        starts.iter().enumerate().map(run).collect()
+        starts.iter().map(|x0| LocalRun::new(problem, &param, x0, &opts.sqp)).collect()
     };
+    let mut duplicate_of: Vec<Option<usize>> = vec![None; runs.len()];
+    loop {
+        if opts.parallel {
+            runs.par_iter_mut().for_each(|r| {
+                r.step();
+            });
+        } else {
+            runs.iter_mut().for_each(|r| {
+                r.step();
+            });
+        }
+        prune_duplicates(&mut runs, &mut duplicate_of);
+        if runs.iter().all(|r| r.finished()) {
+            break;
+        }
+    }
+    let summaries: Vec<StartSummary> = runs
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let result = r.result();
+            let feasible = result.js.is_finite() && result.jr <= 1.0 + 1e-6;
+            StartSummary { index: k, result, feasible, duplicate_of: duplicate_of[k] }
+        })
+        .collect();
     let evaluations = summaries.iter().map(|s| s.result.evaluations).sum();
     let best = summaries
         .iter()

@@ -53,7 +53,8 @@ Without a subcommand, `tune` tunes:
     tune --arch cascade --req hbw data/pitch.toml
 
 Exit status: 0 success (requirement met); 1 tuned but requirement not met (J_S > 1); \
-2 bad input; 3 no feasible stabilising gains; 4 numerical failure or output not written.";
+2 bad input; 3 no feasible stabilising gains; 4 numerical failure or output not written; \
+5 interrupted (tune sweep: rerun with --resume).";
 
 #[derive(Parser, Debug)]
 #[command(
@@ -79,6 +80,20 @@ pub enum Command {
     /// Each FILE is a model file ([tf], [ss] or [zpk]); delays are ignored (they are all-pass).
     /// A bad file is reported on stderr and the others are still computed (exit status 2).
     Norm(NormArgs),
+    /// Tune over many requirement sets, architectures and fixed-gain sets; one row per case.
+    ///
+    /// Cases are requirement files (--reqs, files or directories) and/or a grid over
+    /// requirement keys (--grid drb=2:12:0.5 --grid hf_db=3,6,8, cartesian product) on top of a
+    /// base requirement (--req, default lbw), times --arch values, times --fix sets. Runs on
+    /// all cores; every number is independent of the thread count. Rows are written as cases
+    /// finish; an interrupted sweep keeps its complete rows and --resume continues it;
+    /// --shard I/N runs every N-th case (for job arrays); shards concatenate into the table.
+    ///
+    ///     tune sweep --arch cascade,pi data/pitch.toml --grid drb=1:12:0.5 -o results.csv --plot figs
+    ///
+    /// Exit status: 0 all cases ran (whatever their status column says); 2 bad input or an
+    /// existing output without --resume; 4 the output could not be written; 5 interrupted.
+    Sweep(Box<SweepArgs>),
     /// Simulate the tuned gains in the nonlinear geometric law on SO(3).
     ///
     /// The attitude kinematics and the laws as the paper writes them (not their
@@ -342,4 +357,67 @@ pub struct SimulateArgs {
     /// Summary format on standard output.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// Sweep output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SweepFormat {
+    /// Comma-separated values with a header.
+    Csv,
+    /// One JSON object per line.
+    Jsonl,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The single-axis model (TOML model file).
+    #[arg(value_name = "MODEL")]
+    pub model: PathBuf,
+    /// Laws, comma-separated: cascade, pi or cascade,pi.
+    #[arg(long, value_name = "ARCH[,ARCH]", default_value = "cascade")]
+    pub arch: String,
+    /// Requirement files, or directories of them (*.toml, in name order). Takes every
+    /// following word, so give MODEL before it.
+    #[arg(long, value_name = "FILE|DIR", num_args = 1..)]
+    pub reqs: Vec<PathBuf>,
+    /// Base requirement for --grid when --reqs is not given (a shipped name or a file).
+    #[arg(long, value_name = "NAME|FILE", default_value = "lbw")]
+    pub req: String,
+    /// A grid axis over a requirement key: `drb=2:12:0.5` (LO:HI:STEP) or `hf_db=3,6,8`.
+    /// Keys: drb, hf_db, lf_db, sensitivity.k/p/z, control.k/p/z. Repeatable (cartesian product).
+    #[arg(long, value_name = "KEY=SPEC")]
+    pub grid: Vec<String>,
+    /// A set of fixed gains, e.g. `kd=0`; `none` for none. Each occurrence is one set.
+    #[arg(long, value_name = "SET")]
+    pub fix: Vec<String>,
+    /// Starting points per case.
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    pub starts: usize,
+    /// Seed of the random starts (the same for every case).
+    #[arg(long, default_value_t = 1, value_name = "S")]
+    pub seed: u64,
+    /// Padé order of the delay.
+    #[arg(long, default_value_t = attune::tuning::DEFAULT_PADE, value_name = "Q")]
+    pub pade: usize,
+    /// Derivative filter N (rad/s) for the cascade.
+    #[arg(long, value_name = "N")]
+    pub deriv_filter: Option<f64>,
+    /// Results file (written as cases finish).
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: PathBuf,
+    /// Format of the results; default from the extension (.jsonl), else csv.
+    #[arg(long, value_enum)]
+    pub format: Option<SweepFormat>,
+    /// Skip the cases already in the output file and append the rest.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only the cases with index ≡ I−1 (mod N), e.g. `--shard 2/3`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Draw the trade-off (drb.svg, js.svg) from the finished results file into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }

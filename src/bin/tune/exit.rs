@@ -16,6 +16,9 @@ pub enum Exit {
     Infeasible = 3,
     /// A numerical failure or an output file that could not be written.
     Failure = 4,
+    /// A sweep was interrupted (SIGINT/SIGTERM); its complete rows are kept, `--resume`
+    /// continues it.
+    Interrupted = 5,
 }
 
 impl From<Exit> for ExitCode {

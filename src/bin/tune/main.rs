@@ -5,6 +5,7 @@ mod cli;
 mod cmd_analyze;
 mod cmd_norm;
 mod cmd_simulate;
+mod cmd_sweep;
 mod cmd_tune;
 mod emit;
 mod exit;
@@ -25,6 +26,7 @@ fn run() -> anyhow::Result<Exit> {
         Some(cli::Command::Norm(a)) => cmd_norm::run(a),
         Some(cli::Command::Analyze(a)) => cmd_analyze::run(a),
         Some(cli::Command::Simulate(a)) => cmd_simulate::run(a),
+        Some(cli::Command::Sweep(a)) => cmd_sweep::run(a),
         None => cmd_tune::run(&cli.tune),
     }
 }

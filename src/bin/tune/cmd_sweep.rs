@@ -1,0 +1,298 @@
+//! `tune sweep`: many tunes, one row each, safe against interruption.
+
+use crate::cli::{SweepArgs, SweepFormat};
+use crate::exit::{bad_input, failure, Exit};
+use crate::io::{read_text, write_atomic};
+use crate::setup::{load_plant, load_requirement};
+use anyhow::Result;
+use attune::arch::Arch;
+use attune::spec::Requirement;
+use attune::sweep::{cases, parse_fix_set, parse_grid, run_case, Case, Row, SweepOptions};
+use attune::tuning::TuneOptions;
+use rayon::prelude::*;
+use std::collections::HashSet;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+fn requirement_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| bad_input(format!("{}: cannot read directory: {e}", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            v.sort();
+            if v.is_empty() {
+                return Err(bad_input(format!("{}: no *.toml requirement files", p.display())));
+            }
+            out.extend(v);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Reads the rows of an existing results file, drops an incomplete last line (a killed run),
+/// and returns the keys done and the byte length of the complete part.
+fn existing(path: &Path, fmt: SweepFormat) -> Result<(HashSet<String>, Vec<Row>, u64)> {
+    let text = read_text(path)?;
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    let mut rows = Vec::new();
+    match fmt {
+        SweepFormat::Csv => {
+            let mut rdr = csv::Reader::from_reader(complete.as_bytes());
+            for (i, r) in rdr.deserialize::<Row>().enumerate() {
+                let row = r.map_err(|e| {
+                    bad_input(format!("{}: row {}: not a results row ({e}); not resuming", path.display(), i + 2))
+                })?;
+                rows.push(row);
+            }
+        }
+        SweepFormat::Jsonl => {
+            for (i, line) in complete.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+                let row: Row = serde_json::from_str(line).map_err(|e| {
+                    bad_input(format!("{}: line {}: not a results row ({e}); not resuming", path.display(), i + 1))
+                })?;
+                rows.push(row);
+            }
+        }
+    }
+    Ok((rows.iter().map(|r| r.key.clone()).collect(), rows, complete.len() as u64))
+}
+
+fn csv_line(row: &Row, header: bool) -> Result<Vec<u8>> {
+    let mut w = csv::WriterBuilder::new().has_headers(header).from_writer(Vec::new());
+    w.serialize(row).map_err(|e| failure(e.to_string()))?;
+    w.into_inner().map_err(|e| failure(e.to_string()))
+}
+
+pub fn run(a: &SweepArgs) -> Result<Exit> {
+    let archs: Vec<Arch> = a
+        .arch
+        .split(',')
+        .map(|s| {
+            Arch::parse(s.trim()).ok_or_else(|| bad_input(format!("--arch: unknown law `{}` (cascade, pi)", s.trim())))
+        })
+        .collect::<Result<_>>()?;
+    let loaded = load_plant(&a.model)?;
+    let bases: Vec<Requirement> = if a.reqs.is_empty() {
+        vec![load_requirement(&a.req)?]
+    } else {
+        requirement_files(&a.reqs)?.iter().map(|p| load_requirement(&p.display().to_string())).collect::<Result<_>>()?
+    };
+    let grid = a
+        .grid
+        .iter()
+        .map(|g| parse_grid(g).map_err(|e| bad_input(format!("--grid: {e}"))))
+        .collect::<Result<Vec<_>>>()?;
+    let fixes = if a.fix.is_empty() { vec!["none".to_string()] } else { a.fix.clone() };
+    let fixes = fixes
+        .iter()
+        .map(|f| parse_fix_set(f).map_err(|e| bad_input(format!("--fix: {e}"))))
+        .collect::<Result<Vec<_>>>()?;
+    let all = cases(&archs, &fixes, &bases, &grid).map_err(|e| bad_input(format!("sweep: {e}")))?;
+    let (shard_i, shard_n) = match &a.shard {
+        None => (0, 1),
+        Some(s) => {
+            let (i, n) = s.split_once('/').ok_or_else(|| bad_input(format!("--shard: expected I/N, got `{s}`")))?;
+            let (i, n): (usize, usize) = (
+                i.trim().parse().map_err(|_| bad_input(format!("--shard: `{i}` is not a number")))?,
+                n.trim().parse().map_err(|_| bad_input(format!("--shard: `{n}` is not a number")))?,
+            );
+            if n == 0 || i == 0 || i > n {
+                return Err(bad_input(format!("--shard: need 1 <= I <= N, got {i}/{n}")));
+            }
+            (i - 1, n)
+        }
+    };
+    if a.starts == 0 || !(1..=10).contains(&a.pade) {
+        return Err(bad_input("--starts must be >= 1 and --pade in 1..=10"));
+    }
+    let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
+        SweepFormat::Jsonl
+    } else {
+        SweepFormat::Csv
+    });
+    // The output file: fresh, or resumed.
+    let (done, mut file, write_header) = if a.output.exists() {
+        if !a.resume {
+            return Err(bad_input(format!(
+                "{}: exists; use --resume to continue it, or remove it",
+                a.output.display()
+            )));
+        }
+        let (done, _, len) = existing(&a.output, fmt)?;
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&a.output)
+            .map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
+        // Cut an incomplete last line left by a killed run.
+        f.set_len(len).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&a.output)
+            .map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
+        f.flush().ok();
+        (done, f, len == 0)
+    } else {
+        let f = std::fs::File::create(&a.output)
+            .map_err(|e| failure(format!("{}: cannot create: {e}", a.output.display())))?;
+        (HashSet::new(), f, true)
+    };
+    let todo: Vec<&Case> = all.iter().filter(|c| c.index % shard_n == shard_i && !done.contains(&c.key)).collect();
+    let total = all.iter().filter(|c| c.index % shard_n == shard_i).count();
+    if write_header && fmt == SweepFormat::Csv {
+        // The header alone: serialise a dummy row with headers and keep the first line.
+        let text = String::from_utf8(csv_line(&placeholder_row(), true)?).expect("utf-8");
+        let header = text.lines().next().unwrap_or("").to_string() + "\n";
+        file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
+        file.sync_data().ok();
+    }
+    let opts = SweepOptions {
+        tune: TuneOptions { starts: a.starts, seed: a.seed, ..TuneOptions::default() },
+        pade: a.pade,
+        deriv_filter: a.deriv_filter,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop.clone();
+        // Finish the cases in flight, start no new one.
+        let _ = ctrlc::set_handler(move || s.store(true, Ordering::SeqCst));
+    }
+    let writer = Mutex::new(file);
+    let finished = AtomicUsize::new(0);
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases  {per_sec}  eta {eta}")
+                .expect("template")
+                .progress_chars("=> "),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let t0 = Instant::now();
+    let threads = a.threads.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| failure(e.to_string()))?;
+    let write_err: Mutex<Option<String>> = Mutex::new(None);
+    pool.install(|| {
+        todo.par_iter().for_each(|case| {
+            if stop.load(Ordering::SeqCst) {
+                return;
+            }
+            let row = run_case(&loaded.plant, case, &opts);
+            let bytes = match fmt {
+                SweepFormat::Csv => csv_line(&row, false),
+                SweepFormat::Jsonl => {
+                    serde_json::to_string(&row).map(|s| (s + "\n").into_bytes()).map_err(|e| failure(e.to_string()))
+                }
+            };
+            match bytes {
+                Ok(b) => {
+                    let mut f = writer.lock().expect("writer");
+                    // One write per row: a killed run leaves at most one incomplete last line.
+                    if let Err(e) = f.write_all(&b).and_then(|_| f.flush()) {
+                        *write_err.lock().expect("lock") = Some(e.to_string());
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                }
+                Err(e) => *write_err.lock().expect("lock") = Some(e.to_string()),
+            }
+            finished.fetch_add(1, Ordering::SeqCst);
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+        })
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    writer.lock().expect("writer").sync_all().ok();
+    if let Some(e) = write_err.lock().expect("lock").take() {
+        return Err(failure(format!("{}: {e}", a.output.display())));
+    }
+    let n = finished.load(Ordering::SeqCst);
+    let secs = t0.elapsed().as_secs_f64();
+    let (_, rows, _) = existing(&a.output, fmt)?;
+    let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
+    eprintln!(
+        "{n} cases in {:.1} s ({:.1} cases/s); {} of {} in {}: {} met, {} not met, {} infeasible, {} errors",
+        secs,
+        n as f64 / secs.max(1e-9),
+        rows.len(),
+        total,
+        a.output.display(),
+        count("met"),
+        count("not-met"),
+        count("infeasible"),
+        count("error")
+    );
+    if stop.load(Ordering::SeqCst) && n < todo.len() {
+        eprintln!("interrupted: {} of {} cases left; rerun with --resume to continue", todo.len() - n, todo.len());
+        return Ok(Exit::Interrupted);
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: {e}", dir.display())))?;
+        for (name, fig) in
+            [("drb.svg", attune::plot::sweep::achieved_drb(&rows)), ("js.svg", attune::plot::sweep::js_frontier(&rows))]
+        {
+            let svg = attune::plot::render_svg(&fig).map_err(|e| failure(e.to_string()))?;
+            write_atomic(&dir.join(name), svg.as_bytes())?;
+        }
+        eprintln!("wrote drb.svg and js.svg to {}", dir.display());
+    }
+    Ok(Exit::Ok)
+}
+
+fn placeholder_row() -> Row {
+    Row {
+        case: 0,
+        key: String::new(),
+        arch: String::new(),
+        fix: String::new(),
+        requirement: String::new(),
+        drb: None,
+        hf_db: None,
+        lf_db: None,
+        requested_drb_rad_s: 0.0,
+        ws_k: 0.0,
+        ws_p: 0.0,
+        ws_z: 0.0,
+        wr_k: 0.0,
+        wr_p: 0.0,
+        wr_z: 0.0,
+        kp: None,
+        ki: None,
+        kd: None,
+        kr: None,
+        kw: None,
+        kwi: None,
+        js: None,
+        jr: None,
+        js_exact: None,
+        jr_exact: None,
+        drb_rad_s: None,
+        omega_t_rad_s: None,
+        drp_db: None,
+        gain_margin_db: None,
+        phase_margin_deg: None,
+        met: false,
+        feasible: false,
+        iterations: 0,
+        evaluations: 0,
+        termination: String::new(),
+        seconds: 0.0,
+        status: String::new(),
+        message: String::new(),
+    }
+}
