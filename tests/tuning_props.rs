@@ -77,7 +77,7 @@ proptest! {
         let base = [0.187, 0.362, 0.00344, 3.30];
         let g: [f64; 4] = std::array::from_fn(|i| base[i] * scale[i].exp());
         let n = p.norms(&g, &[], &[]).unwrap();
-        prop_assume!(n.stable());
+        prop_assume!(n.stable);
         let mut resp = p.response();
         let omega = 10f64.powf(w);
         let s = p.peak_at(&mut resp, Channel::Sensitivity, &g, omega).value;
@@ -120,9 +120,9 @@ fn an_unstable_start_goes_through_the_stability_phase() {
     let p = problem("data/pitch.toml", Arch::Cascade, "lbw");
     let param = attune::tuning::Param::new([None; 4], [attune::tuning::param::DEFAULT_BOUNDS; 4]).unwrap();
     let g0 = [0.187 * 30.0, 0.362 * 30.0, 0.00344 * 30.0, 3.30 * 30.0];
-    assert!(!p.norms(&g0, &[], &[]).unwrap().stable());
+    assert!(!p.norms(&g0, &[], &[]).unwrap().stable);
     let x0 = param.x_of(&g0);
-    let r = attune::tuning::optimizer::run_local(&p, &param, &x0, &Default::default());
+    let r = attune::tuning::optimizer::run_local(std::slice::from_ref(&p), &param, &x0, &Default::default());
     for t in &r.trace {
         eprintln!("{t:?}");
     }

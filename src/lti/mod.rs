@@ -5,9 +5,11 @@
 //! * [`Zpk`]: SISO zeros, poles and gain,
 //! * conversions ([`TransferFunction::to_ss`], [`TransferFunction::from_ss`]), interconnections
 //!   ([`series`], [`parallel`], [`feedback`]), Padé approximation ([`pade_tf`], [`pade_ss`],
-//!   [`StateSpace::pade`]), frequency responses ([`FreqResponse`]) and transmission zeros.
+//!   [`StateSpace::pade`]), frequency responses ([`FreqResponse`]) and transmission zeros,
+//! * [`Frd`]: measured frequency-response data.
 
 pub mod connect;
+pub mod frd;
 pub mod freq;
 pub mod pade;
 pub mod poly;
@@ -18,6 +20,7 @@ pub mod zeros;
 pub mod zpk;
 
 pub use connect::{append, feedback, parallel, scale, series};
+pub use frd::Frd;
 pub use freq::{log_grid, sigma_max, FreqResponse};
 pub use pade::{pade_ss, pade_tf};
 pub use ss::StateSpace;

@@ -3,6 +3,7 @@
 pub mod axes;
 pub mod closed_loop;
 pub mod loops;
+pub mod nyquist;
 pub mod optimizer;
 pub mod param;
 pub mod plant;
@@ -15,5 +16,8 @@ pub use loops::{loop_point, loop_point_with_gradient, LoopGradient, LoopPoint};
 pub use optimizer::{SqpOptions, Termination};
 pub use param::Param;
 pub use plant::{AngleResponse, AxisPlant, DelayModel};
-pub use problem::{Channel, Norms, Peak, Problem, DEFAULT_PADE};
-pub use tune::{analyze, nominal_gains, requested_bandwidth, tune, Analysis, StartSummary, TuneOptions, TuneResult};
+pub use problem::{Channel, ChannelNorm, Norms, Peak, Problem, DEFAULT_PADE};
+pub use tune::{
+    analyze, multistart, nominal_gains, requested_bandwidth, tune, Analysis, MultiStart, StartSummary, TuneOptions,
+    TuneResult,
+};

@@ -13,12 +13,18 @@
 //!         bounds and a trust radius on d
 //! ```
 //!
-//! with `B` a damped-BFGS approximation of the Hessian of the Lagrangian (multipliers from the
-//! QP, peaks tracked from one iterate to the next). Steps are accepted on the exact penalty
+//! with `B` the Hessian of the Lagrangian by finite differences of its analytic gradient
+//! (multipliers from the QP, peaks tracked from one iterate to the next), made positive
+//! definite. Steps are accepted on the exact penalty
 //! `φ = J_S + μ max(0, J_R − 1)` computed with certified H∞ norms (an unstable trial point has
 //! `φ = ∞` and is rejected, so stability is kept along the path); `μ` grows with the QP's
 //! multipliers. A start that is not stabilising first goes through a stability phase that
 //! minimises the spectral abscissa of the closed loop.
+//!
+//! The method works on a family of problems (members: plants that share the law and the
+//! weights): `J_S` and `J_R` are then the worst cases over the members, and the tangent program
+//! carries every member's peaks (robust tuning over model arrays, as `systune` does). A single
+//! problem is a family of one.
 
 use super::param::Param;
 use super::problem::{Channel, Peak, Problem};
@@ -92,10 +98,14 @@ pub struct LocalResult {
     pub js: f64,
     /// Certified `J_R` (`∞` if unstable).
     pub jr: f64,
-    /// Peak frequency of `J_S` (`None`: ω → ∞).
+    /// Peak frequency of `J_S` (`None`: ω → ∞), on the worst member.
     pub js_peak: Option<f64>,
-    /// Peak frequency of `J_R`.
+    /// Peak frequency of `J_R`, on the worst member.
     pub jr_peak: Option<f64>,
+    /// The member with the largest `J_S` (0 for a single problem).
+    pub js_member: usize,
+    /// The member with the largest `J_R`.
+    pub jr_member: usize,
     /// SQP iterations (stability phase included).
     pub iterations: usize,
     /// Certified norm evaluations.
@@ -125,21 +135,44 @@ pub struct TraceRow {
     pub mu: f64,
 }
 
-struct Point {
-    x: Vec<f64>,
-    gains: [f64; 4],
+/// Certified norms of one member at a point.
+#[derive(Clone, Copy, Debug)]
+struct MemberNorms {
     js: f64,
     jr: f64,
     js_peak: Option<f64>,
     jr_peak: Option<f64>,
+}
+
+struct Point {
+    x: Vec<f64>,
+    gains: [f64; 4],
+    /// Worst case over the members.
+    js: f64,
+    jr: f64,
+    /// Per member (empty when some member is unstable).
+    members: Vec<MemberNorms>,
     s_peaks: Vec<Peak>,
     r_peaks: Vec<Peak>,
 }
 
+impl Point {
+    fn worst(&self, ch: Channel) -> Option<(usize, MemberNorms)> {
+        let v = |m: &MemberNorms| if ch == Channel::Sensitivity { m.js } else { m.jr };
+        self.members.iter().copied().enumerate().fold(None, |acc: Option<(usize, MemberNorms)>, (i, m)| match acc {
+            Some((_, b)) if v(&b) >= v(&m) => acc,
+            _ => Some((i, m)),
+        })
+    }
+}
+
+/// Peaks kept per channel over all members.
+const MAX_PEAKS: usize = 16;
+
 struct Runner<'a> {
-    problem: &'a Problem,
+    members: &'a [Problem],
     param: &'a Param,
-    resp: AngleResponse,
+    resp: Vec<AngleResponse>,
     evaluations: usize,
 }
 
@@ -148,38 +181,73 @@ impl Runner<'_> {
     fn evaluate_norms(&mut self, x: &[f64], hints: Option<&Point>) -> Point {
         let gains = self.param.gains(x);
         self.evaluations += 1;
-        let (hs, hr): (Vec<f64>, Vec<f64>) = match hints {
-            Some(p) => (p.s_peaks.iter().map(|q| q.omega).collect(), p.r_peaks.iter().map(|q| q.omega).collect()),
-            None => (Vec::new(), Vec::new()),
-        };
         let mut pt = Point {
             x: x.to_vec(),
             gains,
             js: f64::INFINITY,
             jr: f64::INFINITY,
-            js_peak: None,
-            jr_peak: None,
+            members: Vec::with_capacity(self.members.len()),
             s_peaks: Vec::new(),
             r_peaks: Vec::new(),
         };
-        if let Some(n) = self.problem.norms(&gains, &hs, &hr).ok().filter(|n| n.stable()) {
-            pt.js = n.js.value;
-            pt.jr = n.jr.value;
-            pt.js_peak = n.js.peak_rad_s;
-            pt.jr_peak = n.jr.peak_rad_s;
+        for (i, problem) in self.members.iter().enumerate() {
+            let (hs, hr): (Vec<f64>, Vec<f64>) = match hints {
+                Some(p) => (
+                    p.s_peaks.iter().filter(|q| q.member == i).map(|q| q.omega).collect(),
+                    p.r_peaks.iter().filter(|q| q.member == i).map(|q| q.omega).collect(),
+                ),
+                None => (Vec::new(), Vec::new()),
+            };
+            match problem.norms(&gains, &hs, &hr).ok().filter(|n| n.stable) {
+                Some(n) => pt.members.push(MemberNorms {
+                    js: n.js.value,
+                    jr: n.jr.value,
+                    js_peak: n.js.peak_rad_s,
+                    jr_peak: n.jr.peak_rad_s,
+                }),
+                None => {
+                    // One unstable member makes the point unstable.
+                    pt.members.clear();
+                    return pt;
+                }
+            }
         }
+        pt.js = pt.members.iter().map(|m| m.js).fold(0.0, f64::max);
+        pt.jr = pt.members.iter().map(|m| m.jr).fold(0.0, f64::max);
         pt
     }
 
-    /// Adds the peaks (local maxima with gradients) to an evaluated, stable point.
+    /// Adds the peaks (local maxima with gradients, of every member) to an evaluated, stable
+    /// point.
     fn add_peaks(&mut self, pt: &mut Point) {
         if !pt.js.is_finite() {
             return;
         }
         let (js, jr) = (pt.js, pt.jr);
-        pt.s_peaks = self.problem.peaks(&mut self.resp, Channel::Sensitivity, &pt.gains, Some(pt.js_peak), 0.5 * js, 8);
-        pt.r_peaks =
-            self.problem.peaks(&mut self.resp, Channel::Control, &pt.gains, Some(pt.jr_peak), 0.5_f64.min(0.5 * jr), 8);
+        let (mut sp, mut rp) = (Vec::new(), Vec::new());
+        for (i, problem) in self.members.iter().enumerate() {
+            let mn = pt.members[i];
+            let resp = &mut self.resp[i];
+            let tag = |mut v: Vec<Peak>| {
+                v.iter_mut().for_each(|p| p.member = i);
+                v
+            };
+            sp.extend(tag(problem.peaks(resp, Channel::Sensitivity, &pt.gains, Some(mn.js_peak), 0.5 * js, 8)));
+            rp.extend(tag(problem.peaks(
+                resp,
+                Channel::Control,
+                &pt.gains,
+                Some(mn.jr_peak),
+                0.5_f64.min(0.5 * jr),
+                8,
+            )));
+        }
+        for list in [&mut sp, &mut rp] {
+            list.sort_by(|a, b| b.value.total_cmp(&a.value).then(a.member.cmp(&b.member)));
+            list.truncate(MAX_PEAKS);
+        }
+        pt.s_peaks = sp;
+        pt.r_peaks = rp;
     }
 
     fn evaluate(&mut self, x: &[f64], hints: Option<&Point>) -> Point {
@@ -188,9 +256,14 @@ impl Runner<'_> {
         pt
     }
 
+    /// The largest spectral abscissa over the members (`∞` where it cannot be computed, as
+    /// for a measured frequency response).
     fn spectral_abscissa(&mut self, x: &[f64]) -> f64 {
         let g = self.param.gains(x);
-        self.problem.closed_loop(&g).and_then(|cl| cl.spectral_abscissa()).unwrap_or(f64::INFINITY)
+        self.members
+            .iter()
+            .map(|p| p.closed_loop(&g).and_then(|cl| cl.spectral_abscissa()).unwrap_or(f64::INFINITY))
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// Minimises the closed-loop spectral abscissa (BFGS, central differences) until the loop is
@@ -260,24 +333,26 @@ impl Runner<'_> {
     }
 }
 
-/// A peak of the Lagrangian: channel, frequency, multiplier.
-type Active = (Channel, f64, f64);
+/// A peak of the Lagrangian: member, channel, frequency, multiplier.
+type Active = (usize, Channel, f64, f64);
 
 /// `∇_x Σ λ_i f_i(x)`, each `f_i` the local maximum of its channel tracked from `ω_i` (a narrow
 /// Brent search around it), or the value at `ω_i` itself for a peak at the end of the axis.
 fn lagrangian_gradient(
-    problem: &Problem,
+    members: &[Problem],
     param: &Param,
-    resp: &mut AngleResponse,
+    resp: &mut [AngleResponse],
     x: &[f64],
     active: &[Active],
 ) -> Vec<f64> {
     let m = param.dim();
     let gains = param.gains(x);
-    let top = problem.grid()[problem.grid().len() - 1];
     let mut g = vec![0.0; m];
-    for &(ch, omega, lam) in active {
-        let w = if omega >= top {
+    for &(i, ch, omega, lam) in active {
+        let (problem, resp) = (&members[i], &mut resp[i]);
+        let top = problem.grid()[problem.grid().len() - 1];
+        // A measured response is known on its grid only: its peaks stay on their points.
+        let w = if omega >= top || problem.is_measured() {
             omega
         } else {
             let (w, _, _) = refine_peak_tol(|w| problem.peak_value(resp, ch, &gains, w), omega, 1e-3, 1e-5);
@@ -296,20 +371,20 @@ fn lagrangian_gradient(
 /// an O(h) error is immaterial for a Newton-type model), made
 /// positive definite by lifting its eigenvalues (Newton-type SQP for minimax problems).
 fn lagrangian_hessian(
-    problem: &Problem,
+    members: &[Problem],
     param: &Param,
-    resp: &mut AngleResponse,
+    resp: &mut [AngleResponse],
     x: &[f64],
     active: &[Active],
 ) -> DMatrix<f64> {
     let m = param.dim();
     let h = 1e-4;
     let mut hm = DMatrix::<f64>::zeros(m, m);
-    let g0 = lagrangian_gradient(problem, param, resp, x, active);
+    let g0 = lagrangian_gradient(members, param, resp, x, active);
     for l in 0..m {
         let mut a = x.to_vec();
         a[l] += h;
-        let ga = lagrangian_gradient(problem, param, resp, &a, active);
+        let ga = lagrangian_gradient(members, param, resp, &a, active);
         for k in 0..m {
             hm[(k, l)] = (ga[k] - g0[k]) / h;
         }
@@ -384,16 +459,17 @@ impl Tangent<'_> {
     }
 }
 
-/// The peak of `list` nearest to `omega` (within 0.1 in `ln ω`).
-fn nearest(list: &[Peak], omega: f64) -> Option<&Peak> {
+/// The peak of `member` in `list` nearest to `omega` (within 0.1 in `ln ω`).
+fn nearest(list: &[Peak], member: usize, omega: f64) -> Option<&Peak> {
     list.iter()
-        .filter(|p| (p.omega.ln() - omega.ln()).abs() < 0.1)
+        .filter(|p| p.member == member && (p.omega.ln() - omega.ln()).abs() < 0.1)
         .min_by(|a, b| (a.omega.ln() - omega.ln()).abs().total_cmp(&(b.omega.ln() - omega.ln()).abs()))
 }
 
-/// Runs the SQP method from `x0` (logarithms of the free gains).
-pub fn run_local(problem: &Problem, param: &Param, x0: &[f64], opts: &SqpOptions) -> LocalResult {
-    let mut run = LocalRun::new(problem, param, x0, opts);
+/// Runs the SQP method from `x0` (logarithms of the free gains) on a family of members (one
+/// problem: a slice of one).
+pub fn run_local(members: &[Problem], param: &Param, x0: &[f64], opts: &SqpOptions) -> LocalResult {
+    let mut run = LocalRun::new(members, param, x0, opts);
     while run.step() {}
     run.result()
 }
@@ -422,8 +498,13 @@ pub struct LocalRun<'a> {
 
 impl<'a> LocalRun<'a> {
     /// Evaluates the start (stabilising it first if its closed loop is unstable).
-    pub fn new(problem: &'a Problem, param: &'a Param, x0: &[f64], opts: &'a SqpOptions) -> Self {
-        let mut rn = Runner { problem, param, resp: problem.response(), evaluations: 0 };
+    ///
+    /// # Panics
+    /// If `members` is empty.
+    pub fn new(members: &'a [Problem], param: &'a Param, x0: &[f64], opts: &'a SqpOptions) -> Self {
+        assert!(!members.is_empty(), "a family needs a member");
+        let resp = members.iter().map(|p| p.response()).collect();
+        let mut rn = Runner { members, param, resp, evaluations: 0 };
         let m = param.dim();
         let mut iterations = 0;
         let mut x: Vec<f64> = x0.iter().enumerate().map(|(k, &v)| v.clamp(param.lo()[k], param.hi()[k])).collect();
@@ -488,12 +569,16 @@ impl<'a> LocalRun<'a> {
 
     /// The outcome so far.
     pub fn result(&self) -> LocalResult {
+        let ws = self.pt.worst(Channel::Sensitivity);
+        let wr = self.pt.worst(Channel::Control);
         LocalResult {
             gains: self.pt.gains,
             js: self.pt.js,
             jr: self.pt.jr,
-            js_peak: self.pt.js_peak,
-            jr_peak: self.pt.jr_peak,
+            js_peak: ws.and_then(|w| w.1.js_peak),
+            jr_peak: wr.and_then(|w| w.1.jr_peak),
+            js_member: ws.map_or(0, |w| w.0),
+            jr_member: wr.map_or(0, |w| w.0),
             iterations: self.iterations,
             evaluations: self.rn.evaluations,
             termination: self.done.unwrap_or(Termination::MaxIterations),
@@ -514,12 +599,12 @@ impl<'a> LocalRun<'a> {
     }
 
     fn iterate(&mut self) {
-        let (problem, param, opts) = (self.rn.problem, self.rn.param, self.opts);
+        let (members, param, opts) = (self.rn.members, self.rn.param, self.opts);
         let m = param.dim();
         self.sqp_iterations += 1;
         self.iterations += 1;
         if !self.active.is_empty() {
-            self.b = lagrangian_hessian(problem, param, &mut self.rn.resp, &self.x, &self.active);
+            self.b = lagrangian_hessian(members, param, &mut self.rn.resp, &self.x, &self.active);
         }
         // --- Tangent program ------------------------------------------------------------
         let ns = self.pt.s_peaks.len();
@@ -533,11 +618,11 @@ impl<'a> LocalRun<'a> {
         };
         let d: Vec<f64> = (0..m).map(|k| sol.x[k]).collect();
         let (t, r) = (sol.x[m], sol.x[m + 1].max(0.0));
-        let s_mult: Vec<(f64, f64)> =
-            self.pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.omega, l)).collect();
-        let r_mult: Vec<(f64, f64)> =
-            self.pt.r_peaks.iter().zip(&sol.multipliers[ns..ns + nr]).map(|(p, &l)| (p.omega, l)).collect();
-        let nu: f64 = r_mult.iter().map(|v| v.1).sum();
+        let s_mult: Vec<(usize, f64, f64)> =
+            self.pt.s_peaks.iter().zip(&sol.multipliers[..ns]).map(|(p, &l)| (p.member, p.omega, l)).collect();
+        let r_mult: Vec<(usize, f64, f64)> =
+            self.pt.r_peaks.iter().zip(&sol.multipliers[ns..ns + nr]).map(|(p, &l)| (p.member, p.omega, l)).collect();
+        let nu: f64 = r_mult.iter().map(|v| v.2).sum();
         let phi = |js: f64, jr: f64, mu: f64| js + mu * (jr - 1.0).max(0.0);
         let phi0 = phi(self.pt.js, self.pt.jr, self.mu);
         // The model's value at d: max over the linearised S peaks, plus the penalty.
@@ -577,7 +662,11 @@ impl<'a> LocalRun<'a> {
             // The grid maxima bound the norms from below, so a trial they already reject is
             // rejected without certified norms (unless it is the full step, whose peaks the
             // second-order correction needs).
-            let gx = problem.grid_norms(&param.gains(&xt));
+            let gt = param.gains(&xt);
+            let gx = members
+                .iter()
+                .map(|p| p.grid_norms(&gt))
+                .fold((0.0, 0.0), |a, b| (f64::max(a.0, b.0), f64::max(a.1, b.1)));
             if attempt > 0 && phi(gx.0, gx.1, self.mu) > target {
                 alpha *= 0.5;
                 continue;
@@ -598,9 +687,9 @@ impl<'a> LocalRun<'a> {
                 let shift = |list: &[Peak], seen: &[Peak], ch: Channel, rn: &mut Runner| -> Vec<f64> {
                     list.iter()
                         .map(|p| {
-                            let v = match nearest(seen, p.omega) {
+                            let v = match nearest(seen, p.member, p.omega) {
                                 Some(q) => q.value,
-                                None => problem.peak_value(&mut rn.resp, ch, &trial.gains, p.omega),
+                                None => members[p.member].peak_value(&mut rn.resp[p.member], ch, &trial.gains, p.omega),
                             };
                             let gx = param.chain(&self.pt.gains, &p.grad);
                             v - (0..m).map(|k| gx[k] * d[k]).sum::<f64>()
@@ -666,9 +755,9 @@ impl<'a> LocalRun<'a> {
         }
         self.active = s_mult
             .iter()
-            .map(|&(w, l)| (Channel::Sensitivity, w, l))
-            .chain(r_mult.iter().map(|&(w, l)| (Channel::Control, w, l)))
-            .filter(|a| a.2 > 1e-10)
+            .map(|&(i, w, l)| (i, Channel::Sensitivity, w, l))
+            .chain(r_mult.iter().map(|&(i, w, l)| (i, Channel::Control, w, l)))
+            .filter(|a| a.3 > 1e-10)
             .collect();
         self.x = next.x.clone();
         self.pt = next;

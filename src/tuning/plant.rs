@@ -7,32 +7,39 @@
 //! keep an uncontrollable mode at `s = 0` and every closed-loop norm would come out infinite.
 //! The rate and its derivative are then outputs of the same realisation (`q = CAx + CBu`,
 //! `q̇ = CA²x + CABu`).
+//!
+//! A plant can also be *measured*: frequency-response data of `G(jω)` ([`Frd`]) with the number
+//! of its unstable poles stated by the user. The loops are then evaluated on the data's grid
+//! only; there is no state-space model, and stability is decided by the Nyquist criterion.
 
 use crate::error::{Error, Result};
 use crate::linalg::C64;
-use crate::lti::{pade_ss, series, StateSpace, TransferFunction};
+use crate::lti::{pade_ss, series, Frd, StateSpace, TransferFunction};
 use crate::spec::LtiModel;
 
-/// How the plant's delay enters a loop.
+/// How the delay `e^{−sτ}` is represented.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DelayModel {
-    /// The order-`q` Padé approximant (rational, used for synthesis and stability).
+    /// Padé approximant of the given order (rational; used for synthesis and stability).
     Pade(usize),
-    /// The exact `e^{−sτ}` (frequency-domain evaluation only).
+    /// The exact delay (frequency responses only).
     Exact,
 }
 
-/// One axis: `G(s) e^{−sτ}` from normalised moment to rate, and its angle channel.
+/// The plant of one axis: a model `G(s)` or measured data `G(jω_k)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AxisPlant {
-    rate: TransferFunction,
-    angle: TransferFunction,
-    delay: f64,
-    cancelled: bool,
+    kind: Kind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Kind {
+    Model { rate: TransferFunction, angle: TransferFunction, delay: f64, cancelled: bool },
+    Measured { frd: Frd, unstable_poles: usize },
 }
 
 impl AxisPlant {
-    /// From a delay-carrying SISO transfer function `G(s) e^{−sτ}` (rate output).
+    /// From the rate model `G(s)` (delay included).
     pub fn new(g: &TransferFunction) -> Result<AxisPlant> {
         let num = g.num();
         let den = g.den();
@@ -47,10 +54,16 @@ impl AxisPlant {
             TransferFunction::new(num.to_vec(), d)?
         };
         let rate = TransferFunction::new(num.to_vec(), den.to_vec())?;
-        Ok(AxisPlant { rate, angle, delay: g.delay(), cancelled })
+        Ok(AxisPlant { kind: Kind::Model { rate, angle, delay: g.delay(), cancelled } })
     }
 
-    /// From a model file's dynamics (SISO only; a state-space model is converted first).
+    /// From measured data of `G(jω)` and the number of unstable poles of `G` (which data
+    /// cannot reveal). `G` is assumed to have no pole or zero at `s = 0`.
+    pub fn measured(frd: Frd, unstable_poles: usize) -> AxisPlant {
+        AxisPlant { kind: Kind::Measured { frd, unstable_poles } }
+    }
+
+    /// From a SISO model of a model file.
     pub fn from_lti(lti: &LtiModel) -> Result<AxisPlant> {
         let g = match lti {
             LtiModel::Ss(s) if !s.is_siso() => {
@@ -65,61 +78,124 @@ impl AxisPlant {
         AxisPlant::new(&g)
     }
 
-    /// `G(s)` without its delay.
-    pub fn rate(&self) -> &TransferFunction {
-        &self.rate
+    /// The rate model `G(s)` (`None` for measured data).
+    pub fn rate(&self) -> Option<&TransferFunction> {
+        match &self.kind {
+            Kind::Model { rate, .. } => Some(rate),
+            Kind::Measured { .. } => None,
+        }
     }
-    /// `θ/M = G(s)/s` without the delay (cancelled when `G(0) = 0`).
-    pub fn angle(&self) -> &TransferFunction {
-        &self.angle
+
+    /// The angle channel `G(s)/s` (`None` for measured data).
+    pub fn angle(&self) -> Option<&TransferFunction> {
+        match &self.kind {
+            Kind::Model { angle, .. } => Some(angle),
+            Kind::Measured { .. } => None,
+        }
     }
-    /// The input delay in seconds.
+
+    /// The measured data and the stated number of unstable poles (`None` for a model).
+    pub fn frd(&self) -> Option<(&Frd, usize)> {
+        match &self.kind {
+            Kind::Measured { frd, unstable_poles } => Some((frd, *unstable_poles)),
+            Kind::Model { .. } => None,
+        }
+    }
+
+    /// True for measured data.
+    pub fn is_measured(&self) -> bool {
+        matches!(self.kind, Kind::Measured { .. })
+    }
+
+    /// `G(jω)` (exact delay; interpolated between measured points).
+    pub fn rate_response(&self, omega: f64) -> C64 {
+        match &self.kind {
+            Kind::Model { rate, .. } => rate.freqresp(omega),
+            Kind::Measured { frd, .. } => frd.eval(omega),
+        }
+    }
+
+    /// The delay τ in seconds (0 for measured data, whose delay is part of the data).
     pub fn delay(&self) -> f64 {
-        self.delay
+        match &self.kind {
+            Kind::Model { delay, .. } => *delay,
+            Kind::Measured { .. } => 0.0,
+        }
     }
-    /// True when a zero of `G` at `s = 0` cancelled the angle integrator.
+
+    /// True when a zero of `G` at the origin cancelled the integrator.
     pub fn cancelled_zero(&self) -> bool {
-        self.cancelled
+        matches!(self.kind, Kind::Model { cancelled: true, .. })
     }
-    /// True when `G` is strictly proper (needed for a pure derivative, `N = ∞`).
+
+    /// True when `G` is strictly proper (measured data: taken as such, the loops are evaluated
+    /// point by point).
     pub fn rate_is_strictly_proper(&self) -> bool {
-        self.rate.is_strictly_proper()
+        match &self.kind {
+            Kind::Model { rate, .. } => rate.is_strictly_proper(),
+            Kind::Measured { .. } => true,
+        }
     }
 
-    /// The same plant with its gain scaled by `k` and its delay replaced by `delay`.
-    pub fn perturbed(&self, k: f64, delay: f64) -> Result<AxisPlant> {
-        let g = TransferFunction::new(self.rate.num().iter().map(|x| x * k).collect(), self.rate.den().to_vec())?
-            .with_delay(delay)?;
-        AxisPlant::new(&g)
+    /// The plant with its gain scaled by `k` and, for a model, its delay replaced by `delay`
+    /// (a member of an uncertain family). Measured data take no delay.
+    pub fn perturbed(&self, k: f64, delay: Option<f64>) -> Result<AxisPlant> {
+        match &self.kind {
+            Kind::Model { rate, delay: d0, .. } => {
+                let g = TransferFunction::new(rate.num().iter().map(|x| x * k).collect(), rate.den().to_vec())?
+                    .with_delay(delay.unwrap_or(*d0))?;
+                AxisPlant::new(&g)
+            }
+            Kind::Measured { frd, unstable_poles } => {
+                if delay.is_some() {
+                    return Err(Error::InvalidArgument(
+                        "a delay range needs a model: the delay of measured data is part of the data".into(),
+                    ));
+                }
+                Ok(AxisPlant::measured(frd.scaled(k)?, *unstable_poles))
+            }
+        }
     }
 
-    /// A balanced realisation of `u → θ` with the delay replaced by its Padé approximant of the
-    /// given order (in series at the input); the delay-free angle channel when `order` is `None`.
+    /// A balanced realisation of `G(s)/s` with `e^{−sτ}` replaced by its Padé approximant of
+    /// order `pade` (or without the delay when `None`).
     pub fn angle_ss(&self, pade: Option<usize>) -> Result<StateSpace> {
-        let base = self.angle.to_ss().without_delay().balanced();
+        let Kind::Model { angle, delay, .. } = &self.kind else {
+            return Err(Error::InvalidArgument(
+                "measured frequency-response data have no state-space model (time responses and pole \
+                 locations need a parametric model)"
+                    .into(),
+            ));
+        };
+        let base = angle.to_ss().without_delay().balanced();
         match pade {
-            Some(q) if self.delay > 0.0 => Ok(series(&pade_ss(self.delay, q)?, &base)?.balanced()),
+            Some(q) if *delay > 0.0 => Ok(series(&pade_ss(*delay, q)?, &base)?.balanced()),
             _ => Ok(base),
         }
     }
 
-    /// An evaluator of the angle channel `g_θ(s)` with the chosen delay model.
+    /// An evaluator of the angle channel `g_θ(s)` with the chosen delay model (for measured
+    /// data: `G(jω)/(jω)` from the data; the delay model does not apply).
     pub fn angle_response(&self, model: DelayModel) -> Result<AngleResponse> {
-        let mut zeros = self.angle.zeros()?;
-        let mut poles = self.angle.poles()?;
-        let mut gain = lead(self.angle.num()) / self.angle.den()[0];
+        let (angle, delay0) = match &self.kind {
+            Kind::Model { angle, delay, .. } => (angle, *delay),
+            Kind::Measured { frd, .. } => return Ok(AngleResponse { kind: RespKind::Measured(frd.clone()) }),
+        };
+        let mut zeros = angle.zeros()?;
+        let mut poles = angle.poles()?;
+        let mut gain = lead(angle.num()) / angle.den()[0];
         let mut delay = 0.0;
         match model {
-            DelayModel::Pade(q) if self.delay > 0.0 => {
-                let p = crate::lti::pade_tf(self.delay, q)?;
+            DelayModel::Pade(q) if delay0 > 0.0 => {
+                let p = crate::lti::pade_tf(delay0, q)?;
                 zeros.extend(p.zeros()?);
                 poles.extend(p.poles()?);
                 gain *= p.num()[0] / p.den()[0];
             }
             DelayModel::Pade(_) => {}
-            DelayModel::Exact => delay = self.delay,
+            DelayModel::Exact => delay = delay0,
         }
-        Ok(AngleResponse { gain, zeros, poles, delay })
+        Ok(AngleResponse { kind: RespKind::Zpk { gain, zeros, poles, delay } })
     }
 }
 
@@ -130,31 +206,40 @@ fn lead(p: &[f64]) -> f64 {
 /// Evaluates `g_θ(s) = θ/M` (with the delay model it was built for) in factored form,
 /// `k Π(s − zᵢ)/Π(s − pᵢ)`: `O(n)` per point and accurate to a few units of roundoff at any
 /// `s`, also next to a lightly damped pole. (The certified norms use the state-space
-/// realisation of the same function.)
+/// realisation of the same function.) For measured data, `G(jω)/(jω)` from the data (only
+/// `s = jω` is meaningful).
 #[derive(Clone, Debug)]
 pub struct AngleResponse {
-    gain: f64,
-    zeros: Vec<C64>,
-    poles: Vec<C64>,
-    delay: f64,
+    kind: RespKind,
+}
+
+#[derive(Clone, Debug)]
+enum RespKind {
+    Zpk { gain: f64, zeros: Vec<C64>, poles: Vec<C64>, delay: f64 },
+    Measured(Frd),
 }
 
 impl AngleResponse {
     /// `g_θ(s)`.
     pub fn eval(&mut self, s: C64) -> C64 {
-        let mut num = C64::new(self.gain, 0.0);
-        for z in &self.zeros {
-            num *= s - z;
-        }
-        let mut den = C64::new(1.0, 0.0);
-        for p in &self.poles {
-            den *= s - p;
-        }
-        let g = num / den;
-        if self.delay > 0.0 {
-            g * (-s * self.delay).exp()
-        } else {
-            g
+        match &self.kind {
+            RespKind::Zpk { gain, zeros, poles, delay } => {
+                let mut num = C64::new(*gain, 0.0);
+                for z in zeros {
+                    num *= s - z;
+                }
+                let mut den = C64::new(1.0, 0.0);
+                for p in poles {
+                    den *= s - p;
+                }
+                let g = num / den;
+                if *delay > 0.0 {
+                    g * (-s * *delay).exp()
+                } else {
+                    g
+                }
+            }
+            RespKind::Measured(frd) => frd.eval(s.im) / s,
         }
     }
 }
@@ -171,7 +256,7 @@ mod tests {
             .unwrap();
         let p = AxisPlant::new(&g).unwrap();
         assert!(p.cancelled_zero());
-        assert_eq!(p.angle().order(), 4);
+        assert_eq!(p.angle().unwrap().order(), 4);
         let s = p.angle_ss(Some(3)).unwrap();
         assert_eq!(s.order(), 7);
         assert!(s.is_stable().unwrap());
@@ -188,7 +273,7 @@ mod tests {
         let g = TransferFunction::new(vec![9216.69, 23244.8], vec![1.0, 20.8856, 110.458, 860.449]).unwrap();
         let p = AxisPlant::new(&g).unwrap();
         assert!(!p.cancelled_zero());
-        assert_eq!(p.angle().order(), 4);
+        assert_eq!(p.angle().unwrap().order(), 4);
         assert!(p.rate_is_strictly_proper());
     }
 }

@@ -9,6 +9,10 @@
 //!   `ω_i`, `∂|F|/∂g = Re(F̄ ∂F/∂g)/|F|` with `∂F/∂g` from [`loop_point_with_gradient`]; this is
 //!   the subgradient of the H∞ norm formed from the (scalar) singular vectors at the peak.
 //!   The certified peak is always among them, so a peak narrower than the grid is not missed.
+//!
+//! On a measured plant (frequency-response data) there is nothing to certify: the norms are
+//! the maxima over the data's grid, the peaks are the grid's local maxima, and stability is
+//! the Nyquist criterion on the data ([`super::nyquist`]).
 
 use super::closed_loop::{closed_loop, input, output};
 use super::loops::{loop_point, loop_point_with_gradient};
@@ -38,22 +42,37 @@ pub struct Peak {
     pub value: f64,
     /// `∂|W X(jω)|/∂g_i` at fixed `ω` (which equals the derivative of the peak value).
     pub grad: [f64; 4],
+    /// The member of a family the peak belongs to (0 for a single problem).
+    pub member: usize,
 }
 
-/// Certified values at one gain vector.
+/// The norm of one weighted channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChannelNorm {
+    /// `‖W X‖∞` (`+∞` if the loop is unstable).
+    pub value: f64,
+    /// Peak frequency (rad/s; `None`: ω → ∞ or unstable).
+    pub peak_rad_s: Option<f64>,
+}
+
+impl ChannelNorm {
+    fn of(h: &HinfNorm) -> ChannelNorm {
+        ChannelNorm { value: h.value, peak_rad_s: h.peak_rad_s }
+    }
+    const UNSTABLE: ChannelNorm = ChannelNorm { value: f64::INFINITY, peak_rad_s: None };
+}
+
+/// The norms at one gain vector: certified (model), or maxima over the data (measured).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Norms {
-    /// `‖W_S S‖∞` (`+∞` if unstable).
-    pub js: HinfNorm,
-    /// `‖W_R R‖∞` (`+∞` if unstable).
-    pub jr: HinfNorm,
-}
-
-impl Norms {
-    /// True when the closed loop is stable.
-    pub fn stable(&self) -> bool {
-        self.js.stability.is_stable()
-    }
+    /// `J_S = ‖W_S S‖∞`.
+    pub js: ChannelNorm,
+    /// `J_R = ‖W_R R‖∞`.
+    pub jr: ChannelNorm,
+    /// The closed loop is stable (model: its poles; measured: the Nyquist criterion).
+    pub stable: bool,
+    /// Closed-loop poles of `W_S S` (model only; empty for measured data).
+    pub poles: Vec<C64>,
 }
 
 /// A single-axis synthesis problem.
@@ -69,7 +88,8 @@ pub struct Problem {
     pub wr: Weight,
     /// Padé order used for the delay.
     pub pade: usize,
-    angle: StateSpace,
+    /// The Padé angle channel (`None` for measured data).
+    angle: Option<StateSpace>,
     resp: AngleResponse,
     grid: Vec<f64>,
     /// Per grid point, the gain-independent factors of the loops.
@@ -106,9 +126,12 @@ impl Problem {
                     .into(),
             ));
         }
-        let angle = plant.angle_ss(Some(pade))?;
+        let angle = if plant.is_measured() { None } else { Some(plant.angle_ss(Some(pade))?) };
         let mut resp = plant.angle_response(DelayModel::Pade(pade))?;
-        let grid = frequency_grid(&plant, &ws, &wr, 320);
+        let grid = match plant.frd() {
+            Some((frd, _)) => frd.omega().to_vec(),
+            None => frequency_grid(&plant, &ws, &wr, 320),
+        };
         let grid_g: Vec<C64> = grid.iter().map(|&w| resp.eval(C64::new(0.0, w))).collect();
         let grid_pts = grid
             .iter()
@@ -127,14 +150,23 @@ impl Problem {
         Ok(Problem { plant, law, ws, wr, pade, angle, resp, grid, grid_pts, hinf: HinfOptions::default() })
     }
 
-    /// The frequency grid (rad/s) used to locate peaks.
+    /// The frequency grid (rad/s) used to locate peaks (the data's grid for a measured plant).
     pub fn grid(&self) -> &[f64] {
         &self.grid
     }
 
+    /// True when the plant is measured data (norms on its grid only, no state space).
+    pub fn is_measured(&self) -> bool {
+        self.angle.is_none()
+    }
+
     /// The closed loop (inputs `[d, θ_d, ω_d]`, outputs `[θ + d, u, θ]`) with the Padé delay.
+    /// An error for measured data.
     pub fn closed_loop(&self, gains: &[f64; 4]) -> Result<StateSpace> {
-        closed_loop(&self.angle, &self.law, gains)
+        match &self.angle {
+            Some(a) => closed_loop(a, &self.law, gains),
+            None => Err(Error::InvalidArgument("measured data have no closed-loop state-space model".into())),
+        }
     }
 
     /// `W_S S` and `W_R R` as state-space models.
@@ -145,19 +177,53 @@ impl Problem {
         Ok((s, r))
     }
 
-    /// Certified `J_S`, `J_R` (Hamiltonian method), with frequency hints for each.
+    /// Certified `J_S`, `J_R` (Hamiltonian method), with frequency hints for each; for
+    /// measured data, the maxima over the data and the Nyquist criterion.
     pub fn norms(&self, gains: &[f64; 4], hints_s: &[f64], hints_r: &[f64]) -> Result<Norms> {
+        if self.is_measured() {
+            return Ok(self.measured_norms(gains));
+        }
         let (s, r) = self.weighted_channels(gains)?;
         let mut o = self.hinf.clone();
         o.hints = hints_s.to_vec();
         let js = hinf_norm(&s, &o)?;
         if !js.stability.is_stable() {
-            let jr = js.clone();
-            return Ok(Norms { js, jr });
+            let u = ChannelNorm::UNSTABLE;
+            return Ok(Norms { js: u, jr: u, stable: false, poles: js.poles });
         }
         o.hints = hints_r.to_vec();
         let jr = hinf_norm(&r, &o)?;
-        Ok(Norms { js, jr })
+        Ok(Norms { js: ChannelNorm::of(&js), jr: ChannelNorm::of(&jr), stable: true, poles: js.poles })
+    }
+
+    fn measured_norms(&self, gains: &[f64; 4]) -> Norms {
+        let (_, unstable_poles) = self.plant.frd().expect("measured");
+        let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();
+        let stable = super::nyquist::stable(&self.law, gains, &self.grid, &deltas, unstable_poles);
+        if !stable {
+            let u = ChannelNorm::UNSTABLE;
+            return Norms { js: u, jr: u, stable: false, poles: Vec::new() };
+        }
+        let (mut js, mut jr) =
+            (ChannelNorm { value: 0.0, peak_rad_s: None }, ChannelNorm { value: 0.0, peak_rad_s: None });
+        for k in 0..self.grid.len() {
+            let (a, b) = self.grid_values(k, gains);
+            if a > js.value {
+                js = ChannelNorm { value: a, peak_rad_s: Some(self.grid[k]) };
+            }
+            if b > jr.value {
+                jr = ChannelNorm { value: b, peak_rad_s: Some(self.grid[k]) };
+            }
+        }
+        Norms { js, jr, stable: true, poles: Vec::new() }
+    }
+
+    /// `Δ = 1 − K·y` at grid point `k`: the return difference at the plant input.
+    #[inline]
+    fn return_difference(&self, k: usize, gains: &[f64; 4]) -> C64 {
+        let p = &self.grid_pts[k];
+        let kr = self.law.row_value(p.inv_s, p.s, gains);
+        C64::new(1.0, 0.0) - kr[0] * p.y[0] - kr[1] * p.y[1] - kr[2] * p.y[2]
     }
 
     /// A fresh evaluator of `g_θ(s)` (each thread needs its own).
@@ -195,6 +261,9 @@ impl Problem {
     /// certified peak. (The certified peak frequency is only as accurate as the value needs;
     /// a gradient component that is small beside the others is sensitive to it.)
     pub fn polished_peak(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> Peak {
+        if self.is_measured() {
+            return self.peak_at(resp, ch, gains, omega);
+        }
         let (w, _, _) = refine_peak_tol(|w| self.peak_value(resp, ch, gains, w), omega, 1e-3, 1e-7);
         self.peak_at(resp, ch, gains, w)
     }
@@ -216,7 +285,7 @@ impl Problem {
                 out[i] = (f.conj() * w * dx[i]).re / v;
             }
         }
-        Peak { omega, value: v, grad: out }
+        Peak { omega, value: v, grad: out, member: 0 }
     }
 
     /// Local maxima of `|W X(jω)|` on the grid with values at least `floor`, refined off the
@@ -247,7 +316,7 @@ impl Problem {
             let left = if k == 0 { f64::NEG_INFINITY } else { vals[k - 1] };
             let right = if k + 1 == n { f64::NEG_INFINITY } else { vals[k + 1] };
             if vals[k] >= left && vals[k] > right && vals[k] >= floor {
-                let w = if k == 0 || k + 1 == n {
+                let w = if k == 0 || k + 1 == n || self.is_measured() {
                     self.grid[k]
                 } else {
                     let (w, _, _) = refine_peak_tol(
@@ -263,7 +332,7 @@ impl Problem {
                 out.push(self.peak_at(resp, ch, gains, w));
             }
         }
-        if let Some(c) = certified {
+        if let Some(c) = certified.filter(|c| c.is_some() || !self.is_measured()) {
             let w = c.unwrap_or(self.grid[n - 1] * 1e3);
             let dup = out.iter().any(|p| (p.omega.ln() - w.max(1e-300).ln()).abs() < 1e-3);
             if !dup && w > 0.0 {
@@ -293,6 +362,10 @@ impl Problem {
     /// points) refined at every local maximum. Stability is not part of this value (it is
     /// decided on the rational model).
     pub fn exact_norms(&self, gains: &[f64; 4]) -> Result<(f64, f64)> {
+        if self.is_measured() {
+            // The data are the exact response; nothing lies between the points.
+            return Ok(self.grid_norms(gains));
+        }
         let mut exact = self.plant.angle_response(DelayModel::Exact)?;
         let lo = self.grid[0] / 10.0;
         let hi = self.grid[self.grid.len() - 1] * 10.0;
@@ -321,7 +394,7 @@ impl Problem {
 /// A log grid spanning the plant's corner frequencies, the weights' corners and the delay.
 fn frequency_grid(plant: &AxisPlant, ws: &Weight, wr: &Weight, n: usize) -> Vec<f64> {
     let mut corners: Vec<f64> = Vec::new();
-    for tf in [plant.rate()] {
+    if let Some(tf) = plant.rate() {
         for z in tf.poles().unwrap_or_default().into_iter().chain(tf.zeros().unwrap_or_default()) {
             if z.norm() > 0.0 {
                 corners.push(z.norm());

@@ -126,7 +126,7 @@ pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
     let wb = requested_bandwidth(problem);
     let kr = 1.5 * wb;
     let wi = 4.0 * kr;
-    let g = problem.plant.rate().freqresp(wi).norm().max(1e-300);
+    let g = problem.plant.rate_response(wi).norm().max(1e-300);
     let kq = 0.7 / g;
     match problem.law.arch {
         Arch::Cascade => [kq, kq * kr / 2.0, 0.2 * kq / wi, kr],
@@ -171,11 +171,11 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
     }
     let g = gains.values;
     let n = problem.norms(&g, &[], &[])?;
-    let stable = n.stable();
+    let stable = n.stable;
     let (js_exact, jr_exact) = if stable { problem.exact_norms(&g)? } else { (f64::INFINITY, f64::INFINITY) };
     let grid = problem.grid();
     let m = metrics(&problem.plant, &problem.law, &g, grid[0] / 10.0, grid[grid.len() - 1] * 10.0)?;
-    let mut poles: Vec<PoleInfo> = n.js.poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
+    let mut poles: Vec<PoleInfo> = n.poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
     // The weight's pole is not a closed-loop pole.
     if let Some(k) = poles.iter().position(|p| (p.re + problem.ws.p).abs() <= 1e-9 * problem.ws.p && p.im == 0.0) {
         poles.remove(k);
@@ -200,9 +200,42 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
 /// Tunes the gains: multi-start SQP, best feasible start wins (ties: lowest index). The
 /// result is the same for the same inputs whether or not the starts run in parallel.
 pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
+    let ms = multistart(std::slice::from_ref(problem), opts)?;
+    let best = &ms.starts[ms.best];
+    let gains = Gains::new(problem.law.arch, best.result.gains)?;
+    let analysis = analyze(problem, &gains)?;
+    Ok(TuneResult {
+        analysis,
+        feasible: best.feasible,
+        iterations: best.result.iterations,
+        evaluations: ms.evaluations,
+        termination: best.result.termination,
+        starts: ms.starts,
+    })
+}
+
+/// The outcome of [`multistart`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MultiStart {
+    /// Index of the winning start in `starts`.
+    pub best: usize,
+    /// Every start.
+    pub starts: Vec<StartSummary>,
+    /// Evaluations over all starts.
+    pub evaluations: usize,
+}
+
+/// The multi-start SQP on a family of members sharing the law and the weights (worst case
+/// over the members; one member is the ordinary problem). The starts are spread around the
+/// heuristic design of the first member. The best feasible start wins (ties: lowest index),
+/// else the least infeasible one.
+pub fn multistart(members: &[Problem], opts: &TuneOptions) -> Result<MultiStart> {
     if opts.starts == 0 {
         return Err(Error::InvalidArgument("at least one start is needed".into()));
     }
+    let Some(problem) = members.first() else {
+        return Err(Error::InvalidArgument("a family needs at least one member".into()));
+    };
     let param = Param::new(opts.fixed, opts.bounds)?;
     let mut nominal = nominal_gains(problem);
     for i in 0..4 {
@@ -230,9 +263,9 @@ pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
     // decisions depend only on the iterates, never on timing, so the result does not depend
     // on the thread count.
     let mut runs: Vec<LocalRun> = if opts.parallel {
-        starts.par_iter().map(|x0| LocalRun::new(problem, &param, x0, &opts.sqp)).collect()
+        starts.par_iter().map(|x0| LocalRun::new(members, &param, x0, &opts.sqp)).collect()
     } else {
-        starts.iter().map(|x0| LocalRun::new(problem, &param, x0, &opts.sqp)).collect()
+        starts.iter().map(|x0| LocalRun::new(members, &param, x0, &opts.sqp)).collect()
     };
     let mut duplicate_of: Vec<Option<usize>> = vec![None; runs.len()];
     loop {
@@ -270,16 +303,6 @@ pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
                 .filter(|s| s.result.js.is_finite())
                 .min_by(|a, b| a.result.jr.total_cmp(&b.result.jr).then(a.index.cmp(&b.index)))
         })
-        .unwrap_or(&summaries[0]);
-    let feasible = best.feasible;
-    let gains = Gains::new(problem.law.arch, best.result.gains)?;
-    let analysis = analyze(problem, &gains)?;
-    Ok(TuneResult {
-        analysis,
-        feasible,
-        iterations: best.result.iterations,
-        evaluations,
-        termination: best.result.termination,
-        starts: summaries,
-    })
+        .map_or(0, |s| s.index);
+    Ok(MultiStart { best, starts: summaries, evaluations })
 }
