@@ -115,7 +115,7 @@ mod tests {
         let mut seen = [0usize; 2];
         for arch in [Arch::Cascade, Arch::Pi] {
             let law = ControlLaw::new(arch);
-            let p = Problem::new(plant.clone(), law.clone(), ws, wr, 3).unwrap();
+            let p = Problem::new(plant.clone(), law, ws, wr, 3).unwrap();
             let mut resp = plant.angle_response(DelayModel::Pade(3)).unwrap();
             let base = match arch {
                 Arch::Cascade => [0.187, 0.362, 0.00344, 3.30],
