@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 fn problem(arch: Arch, req: &str) -> Problem {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/pitch.toml")).unwrap();
-    let plant = AxisPlant::from_lti(&Model::parse(&text).unwrap().lti).unwrap();
+    let plant = AxisPlant::from_lti(Model::parse(&text).unwrap().lti().unwrap()).unwrap();
     let r = Requirement::builtin(req).unwrap();
     Problem::new(plant, ControlLaw::new(arch), r.ws, r.wr, attune::tuning::DEFAULT_PADE).unwrap()
 }

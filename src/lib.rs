@@ -61,3 +61,13 @@ pub fn fmt_num(x: f64, sig: usize) -> String {
         format!("{:.*e}", sig.saturating_sub(1), x)
     }
 }
+
+/// [`fmt_num`] without trailing zeros (`0.8`, `3.472`, `10.41`): for labels of sampled values.
+pub fn fmt_short(x: f64, sig: usize) -> String {
+    let s = fmt_num(x, sig);
+    if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}

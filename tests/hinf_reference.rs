@@ -48,7 +48,7 @@ fn matches_ab13dd_and_40_digit_values() {
     assert_eq!(cases.len(), 29);
     let mut documented = Vec::new();
     for c in &cases {
-        let sys = Model::parse(&data(&format!("{}.toml", c.name))).unwrap().lti.to_ss();
+        let sys = Model::parse(&data(&format!("{}.toml", c.name))).unwrap().lti().unwrap().to_ss();
         let r = hinf_norm(&sys, &HinfOptions::default()).unwrap();
         let ex = exact[&c.name];
         let vs_exact = (r.value - ex).abs() / ex;

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 
 fn problem(model: &str, arch: Arch, req: &str) -> Problem {
     let m = Model::parse(&std::fs::read_to_string(model).unwrap()).unwrap();
-    let plant = AxisPlant::from_lti(&m.lti).unwrap();
+    let plant = AxisPlant::from_lti(m.lti().unwrap()).unwrap();
     let r = Requirement::builtin(req).unwrap();
     Problem::new(plant, ControlLaw::new(arch), r.ws, r.wr, 3).unwrap()
 }

@@ -3,12 +3,14 @@
 //! Every parser takes text (the binary reads the file) and returns a [`SpecError`] that names
 //! the key and the reason on one line; unknown keys are errors, so a typo is never ignored.
 
+pub mod frd;
 pub mod gains;
 pub mod model;
 pub mod requirement;
 
+pub use frd::{parse_frd_csv, FrdData};
 pub use gains::{GainsFile, GainsHeader};
-pub use model::{Axis, InputKind, LtiModel, Model};
+pub use model::{Axis, Dynamics, FrdRef, InputKind, LtiModel, Model, Uncertainty};
 pub use requirement::{Requirement, SensitivitySpec};
 
 use crate::error::SpecError;

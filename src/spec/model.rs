@@ -1,12 +1,28 @@
-//! Model files: one LTI model per file, as `[tf]`, `[ss]` or `[zpk]`.
+//! Model files: one LTI model per file, as `[tf]`, `[ss]` or `[zpk]`, or measured
+//! frequency-response data as `[frd]`; optionally an `[uncertainty]` table that makes the file
+//! describe a family of plants for robust tuning.
 //!
 //! ```toml
 //! name = "pitch"            # optional
 //! axis = "pitch"            # optional: roll, pitch or yaw
-//! [tf]                      # or [ss] with a, b, c, d as arrays of rows, or [zpk]
+//! [tf]                      # or [ss] with a, b, c, d as arrays of rows, or [zpk], or [frd]
 //! num = [700.0, 1567.0]     # descending powers of s
 //! den = [0.08, 1.35, 9.07, 59.06]
 //! delay = 0.005             # seconds, optional, >= 0
+//!
+//! [uncertainty]             # optional
+//! gain = [0.8, 1.2]         # relative gain range
+//! delay = [0.004, 0.012]    # delay range (s), replaces the model's delay
+//! models = ["heavy.toml"]   # further plants (paths relative to this file)
+//! samples = 3               # points per range for synthesis (corners included), >= 2
+//! check_samples = 11        # points per range for the dense re-check
+//! ```
+//!
+//! ```toml
+//! [frd]
+//! file = "pitch-frd.csv"    # omega_rad_s|freq_hz, mag_db, phase_deg[, coherence]
+//! min_coherence = 0.6       # points below are dropped (default 0.6)
+//! unstable_poles = 0        # of G(s): data cannot show them (default 0)
 //! ```
 
 use super::{finite, parse_toml, positive};
@@ -98,6 +114,41 @@ impl LtiModel {
     }
 }
 
+/// A reference to measured frequency-response data (`[frd]`); the binary reads the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrdRef {
+    /// The CSV file, relative to the model file.
+    pub file: String,
+    /// Points with a lower coherence are dropped.
+    pub min_coherence: f64,
+    /// Unstable poles of `G(s)` (the Nyquist criterion needs them; data cannot show them).
+    pub unstable_poles: usize,
+}
+
+/// The dynamics of a model file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Dynamics {
+    /// A parametric LTI model.
+    Lti(LtiModel),
+    /// Measured data.
+    Frd(FrdRef),
+}
+
+/// An `[uncertainty]` table: the model file describes a family of plants.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Uncertainty {
+    /// Relative gain range `[lo, hi]`.
+    pub gain: Option<(f64, f64)>,
+    /// Delay range `[lo, hi]` in seconds (replaces the model's delay).
+    pub delay: Option<(f64, f64)>,
+    /// Further model files (relative to this one).
+    pub models: Vec<String>,
+    /// Points per range for synthesis (corners included).
+    pub samples: usize,
+    /// Points per range for the dense re-check.
+    pub check_samples: usize,
+}
+
 /// A parsed and validated model file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -108,7 +159,22 @@ pub struct Model {
     /// What the input is.
     pub input: InputKind,
     /// The dynamics.
-    pub lti: LtiModel,
+    pub dynamics: Dynamics,
+    /// The uncertainty, if the file describes a family.
+    pub uncertainty: Option<Uncertainty>,
+}
+
+impl Model {
+    /// The parametric model, or an error for measured data.
+    pub fn lti(&self) -> Result<&LtiModel, SpecError> {
+        match &self.dynamics {
+            Dynamics::Lti(l) => Ok(l),
+            Dynamics::Frd(_) => Err(SpecError::new(
+                "frd",
+                "this model is measured frequency-response data; this needs a parametric model ([tf], [ss] or [zpk])",
+            )),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -121,6 +187,69 @@ struct ModelDoc {
     tf: Option<TfDoc>,
     ss: Option<SsDoc>,
     zpk: Option<ZpkDoc>,
+    frd: Option<FrdDoc>,
+    uncertainty: Option<UncertaintyDoc>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrdDoc {
+    file: Option<String>,
+    min_coherence: Option<f64>,
+    unstable_poles: Option<i64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UncertaintyDoc {
+    gain: Option<Vec<f64>>,
+    delay: Option<Vec<f64>>,
+    models: Option<Vec<String>>,
+    samples: Option<i64>,
+    check_samples: Option<i64>,
+}
+
+fn range(key: &str, v: Option<Vec<f64>>, positive_lo: bool) -> Result<Option<(f64, f64)>, SpecError> {
+    let Some(v) = v else { return Ok(None) };
+    if v.len() != 2 {
+        return Err(SpecError::new(key, format!("{} values: give [lo, hi]", v.len())));
+    }
+    let (lo, hi) = (finite(key, v[0])?, finite(key, v[1])?);
+    if lo > hi {
+        return Err(SpecError::new(key, format!("[{lo}, {hi}]: lo must not exceed hi")));
+    }
+    if positive_lo && lo <= 0.0 {
+        return Err(SpecError::new(key, format!("lo = {lo} must be > 0 (a relative gain)")));
+    }
+    if !positive_lo && lo < 0.0 {
+        return Err(SpecError::new(key, format!("lo = {lo} s is negative; a delay must be >= 0")));
+    }
+    Ok(Some((lo, hi)))
+}
+
+fn uncertainty(doc: UncertaintyDoc, measured: bool) -> Result<Uncertainty, SpecError> {
+    let gain = range("uncertainty.gain", doc.gain, true)?;
+    let delay = range("uncertainty.delay", doc.delay, false)?;
+    if measured && delay.is_some() {
+        return Err(SpecError::new(
+            "uncertainty.delay",
+            "measured data carry their delay; a delay range needs a parametric model (give a gain range)",
+        ));
+    }
+    let models = doc.models.unwrap_or_default();
+    if gain.is_none() && delay.is_none() && models.is_empty() {
+        return Err(SpecError::new("uncertainty", "empty: give gain, delay and/or models"));
+    }
+    let count = |key: &str, v: Option<i64>, default: i64, lo: i64, hi: i64| -> Result<usize, SpecError> {
+        let n = v.unwrap_or(default);
+        if !(lo..=hi).contains(&n) {
+            return Err(SpecError::new(key, format!("{n} must be in {lo}..={hi}")));
+        }
+        Ok(n as usize)
+    };
+    let samples = count("uncertainty.samples", doc.samples, 3, 2, 21)?;
+    let check_samples = count("uncertainty.check_samples", doc.check_samples, 11, samples as i64, 201)?;
+    Ok(Uncertainty { gain, delay, models, samples, check_samples })
 }
 
 #[derive(Deserialize)]
@@ -242,16 +371,21 @@ impl Model {
     /// Parses and validates a model document.
     pub fn parse(text: &str) -> Result<Model, SpecError> {
         let doc: ModelDoc = parse_toml(text)?;
-        let given: Vec<&str> = [("tf", doc.tf.is_some()), ("ss", doc.ss.is_some()), ("zpk", doc.zpk.is_some())]
-            .into_iter()
-            .filter(|x| x.1)
-            .map(|x| x.0)
-            .collect();
+        let given: Vec<&str> = [
+            ("tf", doc.tf.is_some()),
+            ("ss", doc.ss.is_some()),
+            ("zpk", doc.zpk.is_some()),
+            ("frd", doc.frd.is_some()),
+        ]
+        .into_iter()
+        .filter(|x| x.1)
+        .map(|x| x.0)
+        .collect();
         if given.len() != 1 {
             let reason = if given.is_empty() {
-                "no model: give exactly one of [tf], [ss], [zpk]".to_string()
+                "no model: give exactly one of [tf], [ss], [zpk], [frd]".to_string()
             } else {
-                format!("several models ([{}]): give exactly one of [tf], [ss], [zpk]", given.join("], ["))
+                format!("several models ([{}]): give exactly one of [tf], [ss], [zpk], [frd]", given.join("], ["))
             };
             return Err(SpecError::new("", reason));
         }
@@ -272,6 +406,24 @@ impl Model {
                 ))
             }
         };
+        let unc = match doc.uncertainty {
+            Some(u) => Some(uncertainty(u, doc.frd.is_some())?),
+            None => None,
+        };
+        if let Some(f) = doc.frd {
+            let file =
+                f.file.ok_or_else(|| SpecError::new("frd.file", "missing: the CSV file of the measured response"))?;
+            let min_coherence = finite("frd.min_coherence", f.min_coherence.unwrap_or(0.6))?;
+            if !(0.0..=1.0).contains(&min_coherence) {
+                return Err(SpecError::new("frd.min_coherence", format!("{min_coherence} is outside [0, 1]")));
+            }
+            let up = f.unstable_poles.unwrap_or(0);
+            if !(0..=100).contains(&up) {
+                return Err(SpecError::new("frd.unstable_poles", format!("{up} must be a count in 0..=100")));
+            }
+            let r = FrdRef { file, min_coherence, unstable_poles: up as usize };
+            return Ok(Model { name: doc.name, axis: doc.axis, input, dynamics: Dynamics::Frd(r), uncertainty: unc });
+        }
         let lti = if let Some(tf) = doc.tf {
             let num = coefficients("tf.num", tf.num)?;
             let den = coefficients("tf.den", tf.den)?;
@@ -332,7 +484,7 @@ impl Model {
             let g = zpk.to_tf().map_err(|e| lti_err("zpk", e))?;
             LtiModel::Zpk(zpk, g)
         };
-        Ok(Model { name: doc.name, axis: doc.axis, input, lti })
+        Ok(Model { name: doc.name, axis: doc.axis, input, dynamics: Dynamics::Lti(lti), uncertainty: unc })
     }
 }
 
@@ -349,11 +501,11 @@ mod tests {
         let m =
             Model::parse("name = \"p\"\n[tf]\nnum = [700.0, 1567.0]\nden = [0.08, 1.35, 9.07, 59.06]\ndelay = 0.005\n")
                 .unwrap();
-        assert_eq!(m.lti.kind(), "tf");
+        assert_eq!(m.lti().unwrap().kind(), "tf");
         let m = Model::parse("[ss]\na = [[-1.0]]\nb = [[1.0]]\nc = [[2.0]]\nd = [[0.0]]\n").unwrap();
-        assert_eq!(m.lti.to_ss().order(), 1);
+        assert_eq!(m.lti().unwrap().to_ss().order(), 1);
         let m = Model::parse("[zpk]\nzeros = [-2.0]\npoles = [[-1.0, 2.0], [-1.0, -2.0], -5.0]\ngain = 3.0\n").unwrap();
-        assert_eq!(m.lti.to_tf().unwrap().order(), 3);
+        assert_eq!(m.lti().unwrap().to_tf().unwrap().order(), 3);
     }
 
     #[test]

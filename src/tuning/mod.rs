@@ -9,6 +9,7 @@ pub mod param;
 pub mod plant;
 pub mod problem;
 pub mod qp;
+pub mod robust;
 pub mod tune;
 
 pub use closed_loop::closed_loop;

@@ -266,9 +266,59 @@ impl Runner<'_> {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// Whether every member's loop is stable at `x` (one norm evaluation).
+    fn is_stable(&mut self, x: &[f64]) -> bool {
+        self.evaluate_norms(x, None).js.is_finite()
+    }
+
+    /// The stability phase for measured plants, which have no spectral abscissa: finds a
+    /// stabilising anchor among ever slower heuristic designs
+    /// ([`super::tune::heuristic_gains`] at the requested bandwidth divided by `√2` up to
+    /// twelve times), then bisects on the segment (in log gains) from `x0` to the anchor for the
+    /// stable point closest to `x0`, and steps a quarter of the remaining way towards the anchor
+    /// for margin. Stability is the Nyquist test on the data.
+    fn retreat(&mut self, x0: &[f64], iterations: &mut usize) -> Option<Vec<f64>> {
+        let m = x0.len();
+        let problem = &self.members[0];
+        let wb = super::tune::requested_bandwidth(problem);
+        let mut anchor = None;
+        for k in 0..=12 {
+            // x_of keeps the free gains (fixed ones stay fixed) and clamps them into the bounds.
+            let a = self.param.x_of(&super::tune::heuristic_gains(problem, wb * 0.5f64.powf(0.5 * k as f64)));
+            *iterations += 1;
+            if self.is_stable(&a) {
+                anchor = Some(a);
+                break;
+            }
+        }
+        let anchor = anchor?;
+        let at = |t: f64| -> Vec<f64> { (0..m).map(|k| x0[k] + t * (anchor[k] - x0[k])).collect() };
+        let (mut lo, mut hi) = (0.0, 1.0); // x(lo) unstable, x(hi) stable
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            *iterations += 1;
+            if self.is_stable(&at(mid)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let t = hi + 0.25 * (1.0 - hi);
+        let x = at(t);
+        if self.is_stable(&x) {
+            Some(x)
+        } else {
+            Some(at(hi))
+        }
+    }
+
     /// Minimises the closed-loop spectral abscissa (BFGS, central differences) until the loop is
-    /// stable; returns the stabilised `x` or `None`.
+    /// stable; returns the stabilised `x` or `None`. Measured plants [`retreat`](Self::retreat)
+    /// instead.
     fn stabilise(&mut self, x0: &[f64], iterations: &mut usize) -> Option<Vec<f64>> {
+        if self.members.iter().any(|p| p.is_measured()) {
+            return self.retreat(x0, iterations);
+        }
         let m = x0.len();
         let mut x = x0.to_vec();
         let mut fx = self.spectral_abscissa(&x);

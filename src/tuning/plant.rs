@@ -78,7 +78,8 @@ impl AxisPlant {
         AxisPlant::new(&g)
     }
 
-    /// The rate model `G(s)` (`None` for measured data).
+    /// The rate model `G(s)` without its delay (see [`AxisPlant::delay`]; `None` for measured
+    /// data).
     pub fn rate(&self) -> Option<&TransferFunction> {
         match &self.kind {
             Kind::Model { rate, .. } => Some(rate),
@@ -110,7 +111,8 @@ impl AxisPlant {
     /// `G(jω)` (exact delay; interpolated between measured points).
     pub fn rate_response(&self, omega: f64) -> C64 {
         match &self.kind {
-            Kind::Model { rate, .. } => rate.freqresp(omega),
+            // `rate` is held without its delay.
+            Kind::Model { rate, delay, .. } => rate.freqresp(omega) * C64::from_polar(1.0, -omega * delay),
             Kind::Measured { frd, .. } => frd.eval(omega),
         }
     }

@@ -123,7 +123,13 @@ pub fn requested_bandwidth(problem: &Problem) -> f64 {
 /// A heuristic first design: outer bandwidth near the requested ω_DRB, rate loop four times
 /// faster, integral actions an octave below their loops.
 pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
-    let wb = requested_bandwidth(problem);
+    heuristic_gains(problem, requested_bandwidth(problem))
+}
+
+/// The heuristic design of [`nominal_gains`] for an outer bandwidth `wb` (rad/s). Lowering
+/// `wb` gives ever slower, eventually stabilising designs for a stable plant; the stability
+/// phase on measured data retreats along them.
+pub fn heuristic_gains(problem: &Problem, wb: f64) -> [f64; 4] {
     let kr = 1.5 * wb;
     let wi = 4.0 * kr;
     let g = problem.plant.rate_response(wi).norm().max(1e-300);
@@ -174,7 +180,13 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
     let stable = n.stable;
     let (js_exact, jr_exact) = if stable { problem.exact_norms(&g)? } else { (f64::INFINITY, f64::INFINITY) };
     let grid = problem.grid();
-    let m = metrics(&problem.plant, &problem.law, &g, grid[0] / 10.0, grid[grid.len() - 1] * 10.0)?;
+    // Measured data: the metrics are searched on the measured range only.
+    let (lo, hi) = if problem.is_measured() {
+        (grid[0], grid[grid.len() - 1])
+    } else {
+        (grid[0] / 10.0, grid[grid.len() - 1] * 10.0)
+    };
+    let m = metrics(&problem.plant, &problem.law, &g, lo, hi)?;
     let mut poles: Vec<PoleInfo> = n.poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
     // The weight's pole is not a closed-loop pole.
     if let Some(k) = poles.iter().position(|p| (p.re + problem.ws.p).abs() <= 1e-9 * problem.ws.p && p.im == 0.0) {

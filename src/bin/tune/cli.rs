@@ -112,7 +112,7 @@ pub enum Command {
     ///
     /// Exit status: 0 stable with J_R <= 1 and J_S <= 1; 1 stable, J_R <= 1 but J_S > 1;
     /// 3 unstable or J_R > 1; 2 bad input.
-    Analyze(AnalyzeArgs),
+    Analyze(Box<AnalyzeArgs>),
 }
 
 #[derive(Args, Debug)]
@@ -243,6 +243,12 @@ pub struct TuneArgs {
     /// Seed of the random starts (same seed, same input: same bits).
     #[arg(long, default_value_t = 1, value_name = "S")]
     pub seed: u64,
+    /// Robust tuning over the family of the model file's [uncertainty] table (gain and delay
+    /// ranges sampled at their corners and interior points, further models): minimise the
+    /// worst J_S subject to the worst J_R <= 1 and every member stable; the result is
+    /// re-checked on a dense sample. Single axis.
+    #[arg(long)]
+    pub robust: bool,
     #[command(flatten)]
     pub output: OutputArgs,
     #[command(flatten)]
@@ -265,6 +271,10 @@ pub struct AnalyzeArgs {
     /// compare C_L, C_L^D0, G_L and C_H); each is labelled by its file name.
     #[arg(long, value_name = "FILE", num_args = 1..)]
     pub compare: Vec<PathBuf>,
+    /// Report the gains on every member of the model file's [uncertainty] family (worst
+    /// cases, per-member table, dense re-check).
+    #[arg(long)]
+    pub robust: bool,
     #[command(flatten)]
     pub problem: ProblemArgs,
     #[command(flatten)]

@@ -1,7 +1,7 @@
 //! `tune analyze`: the report for given gains.
 
 use crate::cli::AnalyzeArgs;
-use crate::exit::{bad_input, Exit};
+use crate::exit::{bad_input, worst, Exit};
 use crate::io::read_text;
 use crate::report::{Report, Search};
 use crate::setup::{build_problem, load_plant, load_requirement, report_format};
@@ -68,6 +68,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         let (gains, f) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
         entries.push(Entry { label: stem(path), gains, deriv_filter: f });
     }
+    if args.robust {
+        if !crate::emit::targets(&args.export)?.is_empty() || args.plot.plot.is_some() {
+            return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
+        }
+        let e: Vec<(String, attune::arch::Gains, Option<f64>)> =
+            entries.iter().map(|e| (e.label.clone(), e.gains, e.deriv_filter)).collect();
+        return crate::robust::analyze_gains(args, &model_path, &e);
+    }
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
     let fmt = report_format(&args.output);
@@ -124,6 +132,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             },
             seconds: *seconds,
             warnings: warnings.clone(),
+            notes: loaded.frd.iter().map(|f| f.note()).collect(),
+            measured: loaded.frd.as_ref().map(|f| f.json()),
+            extra: None,
         };
         warnings_all.extend(warnings.into_iter().map(|w| format!("{label}: {w}")));
         if entries.len() > 1 {
@@ -182,20 +193,6 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         eprintln!("wrote {} figures to {}", files.len(), dir.display());
     }
     Ok(status)
-}
-
-fn worst(a: Exit, b: Exit) -> Exit {
-    let rank = |e: Exit| match e {
-        Exit::Ok => 0,
-        Exit::NotMet => 1,
-        Exit::Infeasible => 2,
-        _ => 3,
-    };
-    if rank(b) > rank(a) {
-        b
-    } else {
-        a
-    }
 }
 
 fn stem(p: &Path) -> String {

@@ -33,7 +33,14 @@ pub fn run(args: &NormArgs) -> Result<Exit> {
                 continue;
             }
         };
-        let sys = model.lti.to_ss();
+        let sys = match model.lti() {
+            Ok(l) => l.to_ss(),
+            Err(e) => {
+                eprintln!("error: {}: {e}", path.display());
+                status = Exit::BadInput;
+                continue;
+            }
+        };
         match hinf_norm(&sys, &opts) {
             Ok(r) => {
                 let pole = match r.stability {

@@ -32,7 +32,11 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
             bad_input(format!("no model for the {} axis: give MODEL (all axes) or --{}", axis.name(), axis.name()))
         })?;
         let m = load_model(p)?;
-        let g = m.lti.to_tf().map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+        let g = m
+            .lti()
+            .map_err(|e| bad_input(format!("{}: {e} (the simulation integrates the model in time)", p.display())))?
+            .to_tf()
+            .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
         let rate = attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec())
             .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
         models.push(AxisModel { rate, delay: g.delay() });

@@ -2,7 +2,7 @@
 
 use crate::cli::TuneArgs;
 use crate::emit::{self, ExportAxis};
-use crate::exit::{bad_input, Exit};
+use crate::exit::{bad_input, worst, Exit};
 use crate::report::{Report, Search};
 use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, report_format, Loaded};
 use anyhow::Result;
@@ -73,11 +73,17 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
         },
         seconds: done.seconds,
         warnings,
+        notes: job.loaded.frd.iter().map(|f| f.note()).collect(),
+        measured: job.loaded.frd.as_ref().map(|f| f.json()),
+        extra: None,
     }
 }
 
 pub fn run(args: &TuneArgs) -> Result<Exit> {
     let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
+    if args.robust {
+        return crate::robust::tune(args, arch);
+    }
     let emit_targets = emit::targets(&args.export)?;
     // The axes to tune: one MODEL, or --roll/--pitch/--yaw.
     let mut specs: Vec<(Option<Axis>, PathBuf, Option<&String>)> = Vec::new();
@@ -286,19 +292,5 @@ fn multi_output(
                 &header,
             )
         }
-    }
-}
-
-fn worst(a: Exit, b: Exit) -> Exit {
-    let rank = |e: Exit| match e {
-        Exit::Ok => 0,
-        Exit::NotMet => 1,
-        Exit::Infeasible => 2,
-        _ => 3,
-    };
-    if rank(b) > rank(a) {
-        b
-    } else {
-        a
     }
 }

@@ -51,3 +51,18 @@ pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
 pub fn failure(message: impl Into<String>) -> anyhow::Error {
     CliError { exit: Exit::Failure, message: message.into() }.into()
 }
+
+/// The more severe of two statuses of designs (success < not met < infeasible < the rest).
+pub fn worst(a: Exit, b: Exit) -> Exit {
+    let rank = |e: Exit| match e {
+        Exit::Ok => 0,
+        Exit::NotMet => 1,
+        Exit::Infeasible => 2,
+        _ => 3,
+    };
+    if rank(b) > rank(a) {
+        b
+    } else {
+        a
+    }
+}

@@ -14,6 +14,7 @@ mod io;
 mod models;
 mod plots;
 mod report;
+mod robust;
 mod setup;
 
 use clap::Parser;

@@ -46,7 +46,8 @@ struct Computed {
     label: String,
     curves: FrequencyCurves,
     metrics: Metrics,
-    step: StepResponse,
+    /// `None` for measured data (no time response without a model).
+    step: Option<StepResponse>,
 }
 
 /// Writes sensitivity, complementary, control, step and loop figures into `dir`; returns the
@@ -56,29 +57,46 @@ pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: 
         return Err(bad_input("--plot: nothing to draw"));
     }
     std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
-    let (lo, hi) = (1e-2, 2e3);
+    // Measured data are drawn over their measured range only.
+    let (mut lo, mut hi) = (1e-2, 2e3);
+    for d in designs {
+        if let Some((frd, _)) = d.plant.frd() {
+            let w = frd.omega();
+            (lo, hi) = (w[0], w[w.len() - 1]);
+        }
+    }
     let mut computed = Vec::new();
     for d in designs {
         let curves = frequency_curves(d.plant, &d.law, &d.gains.values, lo, hi, 1500)
             .map_err(|e| failure(format!("--plot: {e}")))?;
-        let m = metrics(d.plant, &d.law, &d.gains.values, lo / 10.0, hi * 10.0)
-            .map_err(|e| failure(format!("--plot: {e}")))?;
+        let (mlo, mhi) = if d.plant.is_measured() { (lo, hi) } else { (lo / 10.0, hi * 10.0) };
+        let m = metrics(d.plant, &d.law, &d.gains.values, mlo, mhi).map_err(|e| failure(format!("--plot: {e}")))?;
         let dt = (step.t_end / 4000.0).min(1e-3);
-        let s = filtered_step(d.plant, &d.law, &d.gains.values, d.pade, step.omega_n, step.xi, step.t_end, dt)
-            .map_err(|e| failure(format!("--plot: {e}")))?;
+        let s = if d.plant.is_measured() {
+            None
+        } else {
+            Some(
+                filtered_step(d.plant, &d.law, &d.gains.values, d.pade, step.omega_n, step.xi, step.t_end, dt)
+                    .map_err(|e| failure(format!("--plot: {e}")))?,
+            )
+        };
         computed.push(Computed { label: d.label.clone(), curves, metrics: m, step: s });
     }
     let fd: Vec<frequency::Design> = computed
         .iter()
         .map(|c| frequency::Design { label: c.label.clone(), curves: &c.curves, metrics: &c.metrics })
         .collect();
-    let figures = [
+    let mut figures = vec![
         ("sensitivity.svg", frequency::sensitivity(&fd, Some(&req.ws))),
         ("complementary.svg", frequency::complementary(&fd)),
         ("control.svg", frequency::control(&fd, Some(&req.wr))),
         ("loop.svg", frequency::loop_gain(&fd)),
-        ("step.svg", time::step(&computed.iter().map(|c| (c.label.clone(), &c.step)).collect::<Vec<_>>())),
     ];
+    let steps: Vec<(String, &StepResponse)> =
+        computed.iter().filter_map(|c| c.step.as_ref().map(|s| (c.label.clone(), s))).collect();
+    if !steps.is_empty() {
+        figures.push(("step.svg", time::step(&steps)));
+    }
     let mut written = Vec::new();
     for (name, mut fig) in figures {
         if name == "step.svg" {

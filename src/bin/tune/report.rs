@@ -30,6 +30,20 @@ pub struct Report<'a> {
     pub search: Search,
     pub seconds: f64,
     pub warnings: Vec<String>,
+    /// Caveats shown with the results (e.g. measured data hold on their grid only).
+    pub notes: Vec<String>,
+    /// What a measured-data model read (JSON key `measured`; `null` for a parametric model).
+    pub measured: Option<Value>,
+    /// A further section (robust tuning).
+    pub extra: Option<Extra>,
+}
+
+/// A further section of a report: text lines, a JSON value and `[report]` entries.
+pub struct Extra {
+    pub text: String,
+    pub json_key: &'static str,
+    pub json: Value,
+    pub toml: Vec<(String, toml::Value)>,
 }
 
 #[derive(Serialize)]
@@ -80,7 +94,7 @@ impl Report<'_> {
             gains.insert(n.to_string(), json!(v));
         }
         let req = self.requirement;
-        json!({
+        let mut v = json!({
             "arch": a.gains.arch.name(),
             "requirement": req.name,
             "model": self.model,
@@ -116,7 +130,13 @@ impl Report<'_> {
             "feasible_starts": self.search.feasible_starts,
             "seconds": self.seconds,
             "warnings": self.warnings,
-        })
+            "notes": self.notes,
+            "measured": self.measured,
+        });
+        if let Some(e) = &self.extra {
+            v[e.json_key] = e.json.clone();
+        }
+        v
     }
 
     pub fn toml(&self) -> String {
@@ -140,6 +160,9 @@ impl Report<'_> {
         report.push(("met".into(), toml::Value::Boolean(a.met)));
         report.push(("pade".into(), toml::Value::Integer(self.problem.pade as i64)));
         report.push(("termination".into(), toml::Value::String(self.search.termination.clone())));
+        if let Some(e) = &self.extra {
+            report.extend(e.toml.iter().cloned());
+        }
         let header = GainsHeader {
             model: Some(self.model.to_string()),
             requirement: Some(self.requirement.name.clone()),
@@ -201,7 +224,11 @@ impl Report<'_> {
             _ => "PM infinite (no gain crossover)".to_string(),
         };
         s += &format!("margins    {gm}, {pm}\n");
-        s += &format!("poles      {}\n", poles_text(&a.poles));
+        if a.poles.is_empty() && self.problem.is_measured() {
+            s += "poles      none (measured data: stability by the Nyquist criterion on the data)\n";
+        } else {
+            s += &format!("poles      {}\n", poles_text(&a.poles));
+        }
         let status = if !a.stable {
             "UNSTABLE".to_string()
         } else if a.jr > 1.0 + 1e-6 {
@@ -225,6 +252,12 @@ impl Report<'_> {
                 sr.evaluations,
                 self.seconds * 1e3
             );
+        }
+        if let Some(e) = &self.extra {
+            s += &e.text;
+        }
+        for n in &self.notes {
+            s += &format!("note       {n}\n");
         }
         for w in &self.warnings {
             s += &format!("warning    {w}\n");

@@ -7,9 +7,9 @@ use crate::models::load_model;
 use anyhow::Result;
 use attune::arch::{Arch, ControlLaw};
 use attune::spec::requirement::BUILTIN;
-use attune::spec::{Model, Requirement};
+use attune::spec::{parse_frd_csv, Dynamics, Model, Requirement};
 use attune::tuning::{AxisPlant, Problem};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Resolves `--req`: a shipped name, or a requirement file.
 pub fn load_requirement(arg: &str) -> Result<Requirement> {
@@ -32,12 +32,85 @@ pub fn load_requirement(arg: &str) -> Result<Requirement> {
 pub struct Loaded {
     pub model: Model,
     pub plant: AxisPlant,
+    /// For measured data: what was read.
+    pub frd: Option<FrdInfo>,
+}
+
+/// What a measured-data model read.
+pub struct FrdInfo {
+    pub file: PathBuf,
+    pub points: usize,
+    pub dropped: usize,
+    pub min_coherence: f64,
+    pub range: (f64, f64),
+}
+
+impl FrdInfo {
+    /// The JSON `measured` object of a report.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "file": self.file.display().to_string(),
+            "points": self.points,
+            "kept": self.points - self.dropped,
+            "dropped": self.dropped,
+            "min_coherence": self.min_coherence,
+            "omega_min_rad_s": self.range.0,
+            "omega_max_rad_s": self.range.1,
+        })
+    }
+
+    /// The caveat every result on measured data carries.
+    pub fn note(&self) -> String {
+        format!(
+            "measured data {}: {} of {} points kept (coherence >= {}), {} to {} rad/s; \
+             J_S, J_R and stability hold on the measured grid only",
+            self.file.display(),
+            self.points - self.dropped,
+            self.points,
+            self.min_coherence,
+            attune::fmt_num(self.range.0, 4),
+            attune::fmt_num(self.range.1, 4)
+        )
+    }
 }
 
 pub fn load_plant(path: &Path) -> Result<Loaded> {
     let model = load_model(path)?;
-    let plant = AxisPlant::from_lti(&model.lti).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
-    Ok(Loaded { model, plant })
+    plant_of(model, path)
+}
+
+/// The plant of a parsed model file (reading its FRD file, relative to the model file).
+pub fn plant_of(model: Model, path: &Path) -> Result<Loaded> {
+    match &model.dynamics {
+        Dynamics::Lti(lti) => {
+            let plant = AxisPlant::from_lti(lti).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+            Ok(Loaded { model, plant, frd: None })
+        }
+        Dynamics::Frd(r) => {
+            let file = relative_to(path, &r.file);
+            let text = read_text(&file)?;
+            let d = parse_frd_csv(&text, r.min_coherence).map_err(|e| bad_input(format!("{}: {e}", file.display())))?;
+            let om = d.frd.omega();
+            let info = FrdInfo {
+                file: file.clone(),
+                points: d.points,
+                dropped: d.dropped,
+                min_coherence: r.min_coherence,
+                range: (om[0], om[om.len() - 1]),
+            };
+            let plant = AxisPlant::measured(d.frd, r.unstable_poles);
+            Ok(Loaded { model, plant, frd: Some(info) })
+        }
+    }
+}
+
+/// `file` relative to the directory of `base` (absolute paths stay as they are).
+pub fn relative_to(base: &Path, file: &str) -> PathBuf {
+    let f = Path::new(file);
+    if f.is_absolute() {
+        return f.to_path_buf();
+    }
+    base.parent().map(|d| d.join(f)).unwrap_or_else(|| f.to_path_buf())
 }
 
 /// Builds the synthesis problem.

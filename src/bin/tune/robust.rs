@@ -1,0 +1,391 @@
+//! `tune --robust` and `tune analyze --robust`: the family of a model file's `[uncertainty]`.
+
+use crate::cli::{AnalyzeArgs, TuneArgs};
+use crate::exit::{bad_input, worst, Exit};
+use crate::fmt::num;
+use crate::report::{Extra, Report, Search};
+use crate::setup::{
+    build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, report_format, Loaded,
+};
+use anyhow::Result;
+use attune::arch::{Arch, Gains};
+use attune::spec::{Requirement, Uncertainty};
+use attune::tuning::robust::{dense_check, member_reports, tune_robust, DenseCheck, Family, MemberReport};
+use attune::tuning::{analyze, AxisPlant, Problem, TuneOptions};
+use serde_json::json;
+use std::path::Path;
+use std::time::Instant;
+
+/// A model file's family, loaded.
+pub struct LoadedFamily {
+    pub nominal: Loaded,
+    pub uncertainty: Uncertainty,
+    pub bases: Vec<(String, AxisPlant)>,
+}
+
+/// Loads MODEL and the further models of its `[uncertainty]`.
+pub fn load_family(path: &Path) -> Result<LoadedFamily> {
+    let nominal = load_plant(path)?;
+    let uncertainty = nominal.model.uncertainty.clone().ok_or_else(|| {
+        bad_input(format!(
+            "{}: --robust needs an [uncertainty] table in the model file (gain = [lo, hi], delay = [lo, hi] and/or models = [...])",
+            path.display()
+        ))
+    })?;
+    let name =
+        |p: &Path| p.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| p.display().to_string());
+    let mut bases = vec![(name(path), nominal.plant.clone())];
+    for m in &uncertainty.models {
+        let p = relative_to(path, m);
+        let model = crate::models::load_model(&p)?;
+        if model.uncertainty.is_some() {
+            return Err(bad_input(format!(
+                "{}: a member model cannot carry its own [uncertainty] (listed in {})",
+                p.display(),
+                path.display()
+            )));
+        }
+        if uncertainty.delay.is_some() && model.lti().is_err() {
+            return Err(bad_input(format!(
+                "{}: key `uncertainty.delay`: member {} is measured data, which carry their delay",
+                path.display(),
+                p.display()
+            )));
+        }
+        let l = plant_of(model, &p)?;
+        bases.push((name(&p), l.plant));
+    }
+    Ok(LoadedFamily { nominal, uncertainty, bases })
+}
+
+fn family<'a>(lf: &'a LoadedFamily, problem: &Problem) -> Family<'a> {
+    Family {
+        bases: &lf.bases,
+        uncertainty: &lf.uncertainty,
+        law: problem.law,
+        ws: problem.ws,
+        wr: problem.wr,
+        pade: problem.pade,
+    }
+}
+
+fn describe(lf: &LoadedFamily, n_members: usize) -> String {
+    let u = &lf.uncertainty;
+    let mut parts = Vec::new();
+    if let Some((a, b)) = u.gain {
+        parts.push(format!("gain {}–{}", attune::fmt_short(a, 4), attune::fmt_short(b, 4)));
+    }
+    if let Some((a, b)) = u.delay {
+        parts.push(format!("delay {}–{} ms", attune::fmt_short(a * 1e3, 4), attune::fmt_short(b * 1e3, 4)));
+    }
+    let grid =
+        if parts.is_empty() { String::new() } else { format!(", {} at {} points each", parts.join(" × "), u.samples) };
+    let models = if u.models.is_empty() { String::new() } else { format!(", models {}", u.models.join(", ")) };
+    format!("{n_members} members (nominal{models}{grid})")
+}
+
+fn table(members: &[MemberReport]) -> String {
+    let w = members.iter().map(|m| m.label.chars().count()).max().unwrap_or(6).max(6);
+    let mut s = format!("  {:w$}  {:>9}  {:>9}  {:>9}  {:>9}\n", "member", "J_S", "J_R", "ω_DRB", "ω_T");
+    let bw = |x: Option<f64>| x.map_or("none".to_string(), |v| num(v, 4));
+    for m in members {
+        let mark = match (m.active_js, m.active_jr) {
+            (true, true) => "  ← worst J_S, J_R",
+            (true, false) => "  ← worst J_S",
+            (false, true) => "  ← worst J_R",
+            _ => "",
+        };
+        s += &format!(
+            "  {:w$}  {:>9}  {:>9}  {:>9}  {:>9}{mark}\n",
+            m.label,
+            if m.stable { num(m.js, 5) } else { "unstable".into() },
+            if m.stable { num(m.jr, 5) } else { "-".into() },
+            bw(m.drb_rad_s),
+            bw(m.omega_t_rad_s)
+        );
+    }
+    s
+}
+
+fn worst_of(members: &[MemberReport]) -> (f64, f64) {
+    let js = members.iter().map(|m| if m.stable { m.js } else { f64::INFINITY }).fold(0.0, f64::max);
+    let jr = members.iter().map(|m| if m.stable { m.jr } else { f64::INFINITY }).fold(0.0, f64::max);
+    (js, jr)
+}
+
+fn robust_met(js: f64, jr: f64, check: &DenseCheck) -> bool {
+    js <= 1.0 && jr <= 1.0 + 1e-6 && check.all_stable && check.worst_js <= 1.0 && check.worst_jr <= 1.0 + 1e-6
+}
+
+/// The robust section of a report.
+fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds: usize, added: &[String]) -> Extra {
+    let (js, jr) = worst_of(members);
+    let met = robust_met(js, jr, check);
+    let who = |f: fn(&MemberReport) -> bool| members.iter().find(|m| f(m)).map_or("", |m| m.label.as_str()).to_string();
+    let (ws, wr) = (who(|m| m.active_js), who(|m| m.active_jr));
+    let mut text = format!(
+        "robust     {}: worst J_S {} ({ws}), worst J_R {} ({wr})\n",
+        describe(lf, members.len()),
+        num(js, 6),
+        num(jr, 6)
+    );
+    text += &table(members);
+    text += &format!(
+        "re-check   {} members ({} points per range): worst J_S {} ({}), worst J_R {} ({}), {}\n",
+        check.members,
+        lf.uncertainty.check_samples,
+        num(check.worst_js, 6),
+        check.worst_js_member,
+        num(check.worst_jr, 6),
+        check.worst_jr_member,
+        if check.all_stable { "all stable" } else { "SOME UNSTABLE" }
+    );
+    if !added.is_empty() {
+        text +=
+            &format!("           the re-check added {} to the synthesis family ({rounds} rounds)\n", added.join("; "));
+    }
+    let status = if met {
+        "robust requirement met on every member (worst J_S <= 1, worst J_R <= 1, all stable)".to_string()
+    } else if !(check.all_stable && members.iter().all(|m| m.stable)) {
+        "robust requirement NOT met: some member is unstable".to_string()
+    } else if jr.max(check.worst_jr) > 1.0 + 1e-6 {
+        format!("robust requirement NOT met: worst J_R = {} > 1", num(jr.max(check.worst_jr), 6))
+    } else {
+        format!("robust requirement NOT met: worst J_S = {} > 1", num(js.max(check.worst_js), 6))
+    };
+    text += &format!("robust     {status}\n");
+    let fin = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };
+    let json = json!({
+        "members": members.iter().map(|m| json!({
+            "label": m.label, "gain": m.gain, "delay_s": m.delay_s, "js": fin(m.js), "jr": fin(m.jr),
+            "drb_rad_s": m.drb_rad_s, "omega_t_rad_s": m.omega_t_rad_s, "stable": m.stable,
+            "active_js": m.active_js, "active_jr": m.active_jr,
+        })).collect::<Vec<_>>(),
+        "worst_js": fin(js),
+        "worst_jr": fin(jr),
+        "check": {
+            "members": check.members, "worst_js": fin(check.worst_js), "worst_js_member": check.worst_js_member,
+            "worst_jr": fin(check.worst_jr), "worst_jr_member": check.worst_jr_member, "all_stable": check.all_stable,
+        },
+        "rounds": rounds,
+        "added": added,
+        "met": met,
+    });
+    let mut toml = Vec::new();
+    for (k, v) in [
+        ("robust_worst_js", js),
+        ("robust_worst_jr", jr),
+        ("robust_check_worst_js", check.worst_js),
+        ("robust_check_worst_jr", check.worst_jr),
+    ] {
+        if v.is_finite() {
+            toml.push((k.to_string(), toml::Value::Float(v)));
+        }
+    }
+    toml.push(("robust_members".into(), toml::Value::Integer(members.len() as i64)));
+    toml.push(("robust_met".into(), toml::Value::Boolean(met)));
+    Extra { text, json_key: "robust", json, toml }
+}
+
+fn exit_of(feasible: bool, met: bool) -> Exit {
+    if !feasible {
+        Exit::Infeasible
+    } else if met {
+        Exit::Ok
+    } else {
+        Exit::NotMet
+    }
+}
+
+/// `tune --robust`: one gain set for the family.
+pub fn tune(args: &TuneArgs, arch: Arch) -> Result<Exit> {
+    let path = args.model.as_ref().ok_or_else(|| {
+        bad_input(
+            "--robust tunes one axis: give MODEL (with an [uncertainty] table); tune each axis of a vehicle in turn",
+        )
+    })?;
+    let lf = load_family(path)?;
+    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
+    let req = load_requirement(req_arg)?;
+    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, path)?;
+    let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
+    let fixed = parse_fix(arch, &args.fix, axis)?;
+    let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+    let opts = TuneOptions { starts: args.starts, seed: args.seed, fixed, bounds, ..TuneOptions::default() };
+    if args.starts == 0 {
+        return Err(bad_input("--starts must be at least 1"));
+    }
+    let fam = family(&lf, &problem);
+    let t0 = Instant::now();
+    let res = tune_robust(&fam, &opts).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let a = analyze(&problem, &res.gains).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let model_str = path.display().to_string();
+    let mut warnings = Report::delay_warnings(&problem, &a);
+    if !res.feasible {
+        warnings.push(format!(
+            "no start found gains that keep every member stable with J_R <= 1 (best worst case: J_R = {})",
+            num(res.worst_jr, 6)
+        ));
+    }
+    let report = Report {
+        model: &model_str,
+        model_name: lf.nominal.model.name.as_deref(),
+        axis,
+        requirement: &req,
+        problem: &problem,
+        analysis: &a,
+        search: Search {
+            iterations: res.iterations,
+            evaluations: res.evaluations,
+            termination: res.termination.name().to_string(),
+            starts: args.starts,
+            seed: Some(args.seed),
+            best_start: Some(res.best_start),
+            feasible_starts: res.feasible_starts,
+        },
+        seconds,
+        warnings,
+        notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
+        measured: lf.nominal.frd.as_ref().map(|f| f.json()),
+        extra: Some(extra(&lf, &res.members, &res.check, res.rounds, &res.added)),
+    };
+    let fmt = report_format(&args.output);
+    crate::io::emit(args.output.output.as_deref(), &report.render(fmt))?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    let targets = crate::emit::targets(&args.export)?;
+    if !targets.is_empty() {
+        let axis = axis.ok_or_else(|| {
+            bad_input(format!(
+                "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
+                path.display()
+            ))
+        })?;
+        let axes =
+            [crate::emit::ExportAxis { axis, gains: res.gains, problem: &problem, input: lf.nominal.model.input }];
+        let comment = format!(
+            "attune {}: {} law, robust over {} members, requirement {}; model {}",
+            env!("CARGO_PKG_VERSION"),
+            arch.name(),
+            res.members.len(),
+            req.name,
+            path.display()
+        );
+        for n in crate::emit::write(&targets, &axes, &comment)? {
+            eprintln!("note: {n}");
+        }
+    }
+    if let Some(dir) = &args.plot.plot {
+        plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args)?;
+    }
+    Ok(exit_of(res.feasible, res.met))
+}
+
+/// Figures of the nominal member and of the members that set the worst cases.
+fn plot_members(
+    dir: &Path,
+    lf: &LoadedFamily,
+    problem: &Problem,
+    gains: &Gains,
+    members: &[MemberReport],
+    req: &Requirement,
+    args: &TuneArgs,
+) -> Result<()> {
+    let fam = family(lf, problem);
+    let specs = fam.synthesis_members();
+    let mut picked: Vec<usize> = vec![0];
+    for (i, m) in members.iter().enumerate() {
+        if (m.active_js || m.active_jr) && !picked.contains(&i) {
+            picked.push(i);
+        }
+    }
+    let plants: Vec<(String, AxisPlant)> = picked
+        .iter()
+        .filter_map(|&i| specs.iter().find(|s| s.label == members[i].label).map(|s| (i, s)))
+        .map(|(i, s)| Ok((members[i].label.clone(), fam.problem(s)?.plant)))
+        .collect::<Result<_, attune::Error>>()
+        .map_err(|e| bad_input(format!("{e}")))?;
+    let designs: Vec<crate::plots::PlotDesign> = plants
+        .iter()
+        .map(|(label, plant)| crate::plots::PlotDesign {
+            label: label.clone(),
+            plant,
+            law: problem.law,
+            gains: *gains,
+            pade: problem.pade,
+        })
+        .collect();
+    let files = crate::plots::write_plots(dir, &designs, req, crate::plots::step_options(&args.plot)?)?;
+    eprintln!("wrote {} figures to {} (nominal and worst-case members)", files.len(), dir.display());
+    Ok(())
+}
+
+/// `tune analyze --robust`: the family's figures for each gain set.
+pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, Gains, Option<f64>)]) -> Result<Exit> {
+    let lf = load_family(model_path)?;
+    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
+    let req = load_requirement(req_arg)?;
+    let fmt = report_format(&args.output);
+    if entries.len() > 1 && fmt == crate::cli::ReportFormat::Toml {
+        return Err(bad_input("--format toml writes one gains file; use text or json with --compare"));
+    }
+    let model_str = model_path.display().to_string();
+    let mut status = Exit::Ok;
+    let (mut texts, mut jsons) = (Vec::new(), Vec::new());
+    for (label, gains, filter) in entries {
+        let mut pargs = args.problem.clone();
+        if pargs.deriv_filter.is_none() {
+            pargs.deriv_filter = *filter;
+        }
+        let problem = build_problem(&lf.nominal.plant, gains.arch, &pargs, &req, model_path)?;
+        let t0 = Instant::now();
+        let a = analyze(&problem, gains).map_err(|e| bad_input(format!("{e}")))?;
+        let fam = family(&lf, &problem);
+        let members = member_reports(&fam, &fam.synthesis_members(), gains).map_err(|e| bad_input(format!("{e}")))?;
+        let (check, _, _) = dense_check(&fam, gains).map_err(|e| bad_input(format!("{e}")))?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let (js, jr) = worst_of(&members);
+        let feasible = members.iter().all(|m| m.stable) && jr <= 1.0 + 1e-6;
+        let s = exit_of(feasible && check.all_stable && check.worst_jr <= 1.0 + 1e-6, robust_met(js, jr, &check));
+        status = worst(status, s);
+        let report = Report {
+            model: &model_str,
+            model_name: lf.nominal.model.name.as_deref(),
+            axis: lf.nominal.model.axis,
+            requirement: &req,
+            problem: &problem,
+            analysis: &a,
+            search: Search {
+                iterations: 0,
+                evaluations: members.len() + check.members,
+                termination: "none (analysis of given gains)".into(),
+                starts: 0,
+                seed: None,
+                best_start: None,
+                feasible_starts: 0,
+            },
+            seconds,
+            warnings: Report::delay_warnings(&problem, &a),
+            notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
+            measured: lf.nominal.frd.as_ref().map(|f| f.json()),
+            extra: Some(extra(&lf, &members, &check, 0, &[])),
+        };
+        if entries.len() > 1 {
+            texts.push(format!("== {label}\n{}", report.text()));
+            let mut j = report.json();
+            j["label"] = serde_json::Value::String(label.clone());
+            jsons.push(j);
+        } else {
+            texts.push(report.render(fmt));
+        }
+    }
+    let out = if entries.len() > 1 && fmt == crate::cli::ReportFormat::Json {
+        serde_json::to_string_pretty(&jsons)? + "\n"
+    } else {
+        texts.join("\n")
+    };
+    crate::io::emit(args.output.output.as_deref(), &out)?;
+    Ok(status)
+}

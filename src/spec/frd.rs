@@ -1,0 +1,147 @@
+//! Measured frequency-response files (CSV).
+//!
+//! ```text
+//! # lines starting with # are comments (provenance, units)
+//! omega_rad_s,mag_db,phase_deg,coherence
+//! 1.0,28.6,-12.0,0.97
+//! ...
+//! ```
+//!
+//! The header names the frequency column `omega_rad_s` or `freq_hz`; `mag_db` is
+//! `20 log10 |G|`, `phase_deg` the phase in degrees (wrapped or not); the optional
+//! `coherence` (0–1) of each point is compared with the model file's `min_coherence`, and points
+//! below it are dropped. Rows must be in increasing frequency.
+
+use crate::error::SpecError;
+use crate::linalg::C64;
+use crate::lti::Frd;
+
+/// A parsed FRD file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrdData {
+    /// The kept points.
+    pub frd: Frd,
+    /// Points read.
+    pub points: usize,
+    /// Points dropped for coherence below the threshold.
+    pub dropped: usize,
+}
+
+/// Parses an FRD CSV text, dropping points with coherence below `min_coherence`. Errors name
+/// the line and the column.
+pub fn parse_frd_csv(text: &str, min_coherence: f64) -> Result<FrdData, SpecError> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (hline, header) = lines.next().ok_or_else(|| SpecError::new("", "empty FRD file: no header line"))?;
+    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_ascii_lowercase()).collect();
+    let find = |name: &str| cols.iter().position(|c| c == name);
+    let at = |l: usize| format!("line {}", l + 1);
+    let (freq_col, hz) = match (find("omega_rad_s"), find("freq_hz")) {
+        (Some(i), None) => (i, false),
+        (None, Some(i)) => (i, true),
+        (Some(_), Some(_)) => {
+            return Err(SpecError::new(at(hline), "header has both omega_rad_s and freq_hz: give one"));
+        }
+        (None, None) => {
+            return Err(SpecError::new(
+                at(hline),
+                format!("header `{}` needs a frequency column omega_rad_s or freq_hz", header.trim()),
+            ))
+        }
+    };
+    let mag_col = find("mag_db").ok_or_else(|| SpecError::new(at(hline), "header needs a mag_db column"))?;
+    let ph_col = find("phase_deg").ok_or_else(|| SpecError::new(at(hline), "header needs a phase_deg column"))?;
+    let coh_col = find("coherence");
+    for (i, c) in cols.iter().enumerate() {
+        if ![Some(freq_col), Some(mag_col), Some(ph_col), coh_col].contains(&Some(i)) {
+            return Err(SpecError::new(
+                at(hline),
+                format!("unknown column `{c}` (omega_rad_s|freq_hz, mag_db, phase_deg, coherence)"),
+            ));
+        }
+    }
+    let (mut omega, mut resp) = (Vec::new(), Vec::new());
+    let (mut points, mut dropped) = (0, 0);
+    let mut last = 0.0f64;
+    for (l, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != cols.len() {
+            return Err(SpecError::new(at(l), format!("{} fields, the header has {}", f.len(), cols.len())));
+        }
+        let num = |i: usize| -> Result<f64, SpecError> {
+            let v: f64 = f[i].parse().map_err(|_| {
+                SpecError::new(format!("{} column {}", at(l), cols[i]), format!("`{}` is not a number", f[i]))
+            })?;
+            if !v.is_finite() {
+                return Err(SpecError::new(format!("{} column {}", at(l), cols[i]), format!("{v} is not finite")));
+            }
+            Ok(v)
+        };
+        let w = num(freq_col)? * if hz { std::f64::consts::TAU } else { 1.0 };
+        if w <= 0.0 {
+            return Err(SpecError::new(format!("{} column {}", at(l), cols[freq_col]), "frequency must be > 0"));
+        }
+        if w <= last {
+            return Err(SpecError::new(
+                format!("{} column {}", at(l), cols[freq_col]),
+                "frequencies must increase strictly from row to row",
+            ));
+        }
+        last = w;
+        let mag = 10f64.powf(num(mag_col)? / 20.0);
+        let ph = num(ph_col)?.to_radians();
+        points += 1;
+        if let Some(c) = coh_col {
+            let coh = num(c)?;
+            if !(0.0..=1.0).contains(&coh) {
+                return Err(SpecError::new(format!("{} column coherence", at(l)), format!("{coh} is outside [0, 1]")));
+            }
+            if coh < min_coherence {
+                dropped += 1;
+                continue;
+            }
+        }
+        omega.push(w);
+        resp.push(C64::from_polar(mag, ph));
+    }
+    if omega.len() < 2 {
+        return Err(SpecError::new(
+            "",
+            format!(
+                "{} usable points ({points} read, {dropped} below the coherence threshold): need at least 2",
+                omega.len()
+            ),
+        ));
+    }
+    let frd = Frd::new(omega, resp).map_err(|e| SpecError::new("", e.to_string()))?;
+    Ok(FrdData { frd, points, dropped })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hz_header_comments_and_coherence() {
+        let text = "# sampled\nfreq_hz,mag_db,phase_deg,coherence\n1,20,-90,0.9\n2,14,-100,0.3\n4,8,-120,0.95\n";
+        let d = parse_frd_csv(text, 0.6).unwrap();
+        assert_eq!((d.points, d.dropped), (3, 1));
+        assert_eq!(d.frd.omega().len(), 2);
+        assert!((d.frd.omega()[0] - std::f64::consts::TAU).abs() < 1e-12);
+        let g = d.frd.response()[0];
+        assert!((g.norm() - 10.0).abs() < 1e-12 && (g.arg() + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg\n1,0,0\n2,x,0\n", 0.0).unwrap_err();
+        assert_eq!(e.key, "line 3 column mag_db");
+        let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg\n2,0,0\n1,0,0\n", 0.0).unwrap_err();
+        assert!(e.reason.contains("increase"), "{e}");
+        let e = parse_frd_csv("w,mag_db,phase_deg\n", 0.0).unwrap_err();
+        assert!(e.reason.contains("omega_rad_s or freq_hz"), "{e}");
+        let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg,snr\n", 0.0).unwrap_err();
+        assert!(e.reason.contains("unknown column `snr`"), "{e}");
+        let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg,coherence\n1,0,0,0.1\n2,0,0,0.2\n", 0.5).unwrap_err();
+        assert!(e.reason.contains("0 usable points"), "{e}");
+    }
+}

@@ -1,0 +1,369 @@
+//! Robust multi-model tuning (beyond the paper): one gain set for a family of plants.
+//!
+//! An identified model is uncertain: its gain (battery, payload, motor ageing), its delay
+//! (ESC and filter settings) or its whole dynamics (operating points). The family is the
+//! nominal plant, the further plants of the model file, and every plant at sampled points of
+//! the gain and delay ranges (corners included). The problem becomes
+//!
+//! ```text
+//! min_K max_i ‖W_S S_i‖∞   s.t.  max_i ‖W_R R_i‖∞ ≤ 1,  every closed loop stable
+//! ```
+//!
+//! (the worst case over the members; `systune` does the same with model arrays), solved by the
+//! same SQP on the union of the members' peaks ([`super::multistart`]). The result is then
+//! re-checked on a dense sample of the ranges; a dense member that does worse than the
+//! synthesis family (by more than [`RECHECK_TOL`]) joins the family and the tuning is
+//! repeated, at most [`MAX_ROUNDS`] times.
+
+use super::problem::Problem;
+use super::tune::{analyze, multistart, TuneOptions};
+use super::{AxisPlant, Termination};
+use crate::arch::{ControlLaw, Gains};
+use crate::error::{Error, Result};
+use crate::spec::Uncertainty;
+use crate::weights::Weight;
+use rayon::prelude::*;
+
+/// Relative excess over the synthesis family's worst case that makes a dense member join it.
+pub const RECHECK_TOL: f64 = 1e-3;
+/// Synthesis rounds (the first, plus re-tunes with added members).
+pub const MAX_ROUNDS: usize = 3;
+
+/// One member of a family: a base plant, scaled and with its delay replaced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemberSpec {
+    /// Index of the base plant (0: the nominal model).
+    pub base: usize,
+    /// Relative gain.
+    pub gain: f64,
+    /// Delay (s); `None` keeps the base plant's.
+    pub delay: Option<f64>,
+    /// A readable name: `nominal`, `gain 0.8, delay 3.47 ms`, `heavy.toml gain 1.2`.
+    pub label: String,
+}
+
+fn short(x: f64) -> String {
+    crate::fmt_short(x, 4)
+}
+
+/// `n` evenly spaced points of `[lo, hi]`, both ends included (one point if `lo == hi`).
+pub fn range_samples(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if lo == hi || n < 2 {
+        return vec![lo];
+    }
+    (0..n).map(|k| if k + 1 == n { hi } else { lo + (hi - lo) * k as f64 / (n - 1) as f64 }).collect()
+}
+
+/// The members with `n` samples per range: the nominal first, then every base plant at every
+/// (gain, delay) sample point. A sample point that is the nominal plant (gain 1 and the
+/// nominal delay `delay0`, to 1e-12) is not repeated.
+pub fn member_specs(base_names: &[String], delay0: f64, unc: &Uncertainty, n: usize) -> Vec<MemberSpec> {
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300);
+    let gains = unc.gain.map_or(vec![1.0], |(lo, hi)| range_samples(lo, hi, n));
+    let delays: Vec<Option<f64>> =
+        unc.delay.map_or(vec![None], |(lo, hi)| range_samples(lo, hi, n).into_iter().map(Some).collect());
+    let mut out = vec![MemberSpec { base: 0, gain: 1.0, delay: None, label: "nominal".into() }];
+    for (b, name) in base_names.iter().enumerate() {
+        for &g in &gains {
+            for &d in &delays {
+                if b == 0 && same(g, 1.0) && d.is_none_or(|t| same(t, delay0)) {
+                    continue;
+                }
+                let mut parts = Vec::new();
+                if b > 0 {
+                    parts.push(name.clone());
+                }
+                if unc.gain.is_some() {
+                    parts.push(format!("gain {}", short(g)));
+                }
+                if let Some(t) = d {
+                    parts.push(format!("delay {} ms", short(t * 1e3)));
+                }
+                out.push(MemberSpec { base: b, gain: g, delay: d, label: parts.join(", ") });
+            }
+        }
+    }
+    out
+}
+
+/// A family ready to tune: the base plants and the law and weights shared by the members.
+#[derive(Clone, Debug)]
+pub struct Family<'a> {
+    /// Base plants (0: the nominal model) and their names.
+    pub bases: &'a [(String, AxisPlant)],
+    /// The uncertainty.
+    pub uncertainty: &'a Uncertainty,
+    /// The law.
+    pub law: ControlLaw,
+    /// Sensitivity weight.
+    pub ws: Weight,
+    /// Control-sensitivity weight.
+    pub wr: Weight,
+    /// Padé order.
+    pub pade: usize,
+}
+
+impl Family<'_> {
+    fn names(&self) -> Vec<String> {
+        self.bases.iter().map(|b| b.0.clone()).collect()
+    }
+
+    /// The problem of one member.
+    pub fn problem(&self, m: &MemberSpec) -> Result<Problem> {
+        let (_, base) =
+            self.bases.get(m.base).ok_or_else(|| Error::InvalidArgument(format!("no base plant {}", m.base)))?;
+        let plant = if m.gain == 1.0 && m.delay.is_none() { base.clone() } else { base.perturbed(m.gain, m.delay)? };
+        Problem::new(plant, self.law, self.ws, self.wr, self.pade)
+    }
+
+    /// The synthesis members (`samples` per range).
+    pub fn synthesis_members(&self) -> Vec<MemberSpec> {
+        member_specs(&self.names(), self.bases[0].1.delay(), self.uncertainty, self.uncertainty.samples)
+    }
+
+    /// The re-check members (`check_samples` per range).
+    pub fn check_members(&self) -> Vec<MemberSpec> {
+        member_specs(&self.names(), self.bases[0].1.delay(), self.uncertainty, self.uncertainty.check_samples)
+    }
+}
+
+/// One member's figures for a gain set.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MemberReport {
+    /// The member's name.
+    pub label: String,
+    /// Relative gain.
+    pub gain: f64,
+    /// Delay (s), when the member's delay was set.
+    pub delay_s: Option<f64>,
+    /// `J_S` (`∞` if unstable).
+    pub js: f64,
+    /// `J_R`.
+    pub jr: f64,
+    /// Achieved disturbance-rejection bandwidth (rad/s).
+    pub drb_rad_s: Option<f64>,
+    /// Complementary-sensitivity bandwidth (rad/s).
+    pub omega_t_rad_s: Option<f64>,
+    /// Closed loop stable.
+    pub stable: bool,
+    /// This member sets the worst `J_S`.
+    pub active_js: bool,
+    /// This member sets the worst `J_R`.
+    pub active_jr: bool,
+}
+
+/// The dense re-check of a gain set.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DenseCheck {
+    /// Members checked.
+    pub members: usize,
+    /// Worst `J_S` over them (`∞` if one is unstable).
+    pub worst_js: f64,
+    /// Who.
+    pub worst_js_member: String,
+    /// Worst `J_R`.
+    pub worst_jr: f64,
+    /// Who.
+    pub worst_jr_member: String,
+    /// Every checked loop is stable.
+    pub all_stable: bool,
+}
+
+/// The outcome of [`tune_robust`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobustResult {
+    /// The gains.
+    pub gains: Gains,
+    /// Per synthesis member (the final family, re-check additions included).
+    pub members: Vec<MemberReport>,
+    /// Worst `J_S` over the synthesis members.
+    pub worst_js: f64,
+    /// Worst `J_R` over the synthesis members.
+    pub worst_jr: f64,
+    /// A start met `J_R ≤ 1` with every member stable.
+    pub feasible: bool,
+    /// Worst `J_S ≤ 1`, worst `J_R ≤ 1 + 1e-6` and every loop stable, on the synthesis
+    /// members and on the dense re-check.
+    pub met: bool,
+    /// The dense re-check of the final gains.
+    pub check: DenseCheck,
+    /// Synthesis rounds.
+    pub rounds: usize,
+    /// Members the re-check added.
+    pub added: Vec<String>,
+    /// Index of the winning start (last round).
+    pub best_start: usize,
+    /// Feasible starts (last round).
+    pub feasible_starts: usize,
+    /// Iterations of the winning start (last round).
+    pub iterations: usize,
+    /// Evaluations over all rounds.
+    pub evaluations: usize,
+    /// Why the winning start stopped.
+    pub termination: Termination,
+}
+
+/// The per-member reports of `gains` on `members` (active flags set).
+pub fn member_reports(family: &Family, members: &[MemberSpec], gains: &Gains) -> Result<Vec<MemberReport>> {
+    let mut out: Vec<MemberReport> = members
+        .par_iter()
+        .map(|m| {
+            let p = family.problem(m)?;
+            let a = analyze(&p, gains)?;
+            Ok(MemberReport {
+                label: m.label.clone(),
+                gain: m.gain,
+                delay_s: m.delay,
+                js: a.js,
+                jr: a.jr,
+                drb_rad_s: a.metrics.drb_rad_s,
+                omega_t_rad_s: a.metrics.omega_t_rad_s,
+                stable: a.stable,
+                active_js: false,
+                active_jr: false,
+            })
+        })
+        .collect::<Result<_>>()?;
+    let arg =
+        |f: &dyn Fn(&MemberReport) -> f64| (0..out.len()).fold(0, |b, i| if f(&out[i]) > f(&out[b]) { i } else { b });
+    let (i, j) = (arg(&|r| r.js), arg(&|r| r.jr));
+    if !out.is_empty() {
+        out[i].active_js = true;
+        out[j].active_jr = true;
+    }
+    Ok(out)
+}
+
+/// `(J_S, J_R)` per member.
+pub type NormPairs = Vec<(f64, f64)>;
+
+/// `J_S`, `J_R` of `gains` on every member of `members` (certified norms; `∞` if unstable).
+fn member_norms(family: &Family, members: &[MemberSpec], gains: &Gains) -> Result<NormPairs> {
+    members
+        .par_iter()
+        .map(|m| {
+            let n = family.problem(m)?.norms(&gains.values, &[], &[])?;
+            Ok(if n.stable { (n.js.value, n.jr.value) } else { (f64::INFINITY, f64::INFINITY) })
+        })
+        .collect()
+}
+
+/// The dense re-check: `J_S`, `J_R` and stability on `check_samples` points per range; also
+/// returns the dense members and their norms.
+pub fn dense_check(family: &Family, gains: &Gains) -> Result<(DenseCheck, Vec<MemberSpec>, NormPairs)> {
+    let members = family.check_members();
+    let norms = member_norms(family, &members, gains)?;
+    let worst =
+        |f: fn(&(f64, f64)) -> f64| (0..norms.len()).fold(0, |b, i| if f(&norms[i]) > f(&norms[b]) { i } else { b });
+    let (i, j) = (worst(|v| v.0), worst(|v| v.1));
+    let check = DenseCheck {
+        members: members.len(),
+        worst_js: norms[i].0,
+        worst_js_member: members[i].label.clone(),
+        worst_jr: norms[j].1,
+        worst_jr_member: members[j].label.clone(),
+        all_stable: norms.iter().all(|v| v.0.is_finite()),
+    };
+    Ok((check, members, norms))
+}
+
+/// Tunes one gain set for the whole family (see the module documentation).
+pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> {
+    let mut specs = family.synthesis_members();
+    let mut added = Vec::new();
+    let mut evaluations = 0;
+    let mut round = 0;
+    loop {
+        round += 1;
+        let problems: Vec<Problem> = specs.par_iter().map(|m| family.problem(m)).collect::<Result<_>>()?;
+        let ms = multistart(&problems, opts)?;
+        evaluations += ms.evaluations;
+        let best = &ms.starts[ms.best];
+        let gains = Gains::new(family.law.arch, best.result.gains)?;
+        let (check, dense, norms) = dense_check(family, &gains)?;
+        let (worst_js, worst_jr) = (best.result.js, best.result.jr);
+        // Dense members that do worse than the family (or break stability) join it.
+        let mut joining: Vec<MemberSpec> = Vec::new();
+        if round < MAX_ROUNDS && best.feasible {
+            let js_lim = worst_js * (1.0 + RECHECK_TOL);
+            let jr_lim = worst_jr.max(1.0) * (1.0 + RECHECK_TOL);
+            let pick = |f: fn(&(f64, f64)) -> f64, lim: f64| {
+                (0..norms.len()).filter(|&k| f(&norms[k]) > lim).max_by(|&a, &b| f(&norms[a]).total_cmp(&f(&norms[b])))
+            };
+            for k in [pick(|v| v.0, js_lim), pick(|v| v.1, jr_lim)].into_iter().flatten() {
+                if !specs.contains(&dense[k]) && !joining.contains(&dense[k]) {
+                    joining.push(dense[k].clone());
+                }
+            }
+        }
+        if joining.is_empty() {
+            let members = member_reports(family, &specs, &gains)?;
+            let met = best.feasible
+                && worst_js <= 1.0
+                && check.all_stable
+                && check.worst_js <= 1.0
+                && check.worst_jr <= 1.0 + 1e-6;
+            return Ok(RobustResult {
+                gains,
+                members,
+                worst_js,
+                worst_jr,
+                feasible: best.feasible,
+                met,
+                check,
+                rounds: round,
+                added,
+                best_start: ms.best,
+                feasible_starts: ms.starts.iter().filter(|s| s.feasible).count(),
+                iterations: best.result.iterations,
+                evaluations,
+                termination: best.result.termination,
+            });
+        }
+        added.extend(joining.iter().map(|m| m.label.clone()));
+        specs.extend(joining);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_include_the_corners() {
+        assert_eq!(range_samples(0.8, 1.2, 3), vec![0.8, 1.0, 1.2]);
+        assert_eq!(range_samples(2.0, 2.0, 5), vec![2.0]);
+        let v = range_samples(0.0, 1.0, 11);
+        assert_eq!((v.len(), v[0], v[10]), (11, 0.0, 1.0));
+    }
+
+    #[test]
+    fn members_are_the_nominal_then_the_grid() {
+        let unc = Uncertainty {
+            gain: Some((0.8, 1.2)),
+            delay: Some((0.004, 0.012)),
+            models: vec![],
+            samples: 3,
+            check_samples: 11,
+        };
+        let m = member_specs(&["pitch.toml".into()], 0.006943, &unc, 3);
+        assert_eq!(m.len(), 10);
+        assert_eq!(m[0].label, "nominal");
+        assert_eq!(m[1].label, "gain 0.8, delay 4 ms");
+        let unc =
+            Uncertainty { gain: Some((0.8, 1.2)), delay: None, models: vec!["b".into()], samples: 3, check_samples: 5 };
+        let m = member_specs(&["a".into(), "b".into()], 0.0, &unc, 3);
+        // nominal; a at 0.8, 1.2 (1.0 is the nominal); b at 0.8, 1.0, 1.2.
+        assert_eq!(m.len(), 6);
+        assert_eq!(m[5].label, "b, gain 1.2");
+        // A symmetric delay range has the nominal at its centre: 9 members, not 10.
+        let unc = Uncertainty {
+            gain: Some((0.8, 1.2)),
+            delay: Some((0.5 * 0.006943, 1.5 * 0.006943)),
+            models: vec![],
+            samples: 3,
+            check_samples: 11,
+        };
+        assert_eq!(member_specs(&["p".into()], 0.006943, &unc, 3).len(), 9);
+    }
+}

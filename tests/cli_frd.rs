@@ -1,0 +1,151 @@
+//! Tuning from measured frequency responses (`[frd]` models) through the real binary.
+//!
+//! Provenance: `data/pitch-frd.csv` is `G(jω)` of `data/pitch.toml` (exact delay) at 400
+//! log-spaced points from 0.5 to 600 rad/s, and `data/pitch-frd-noisy.csv` the same points with
+//! seeded noise (0.3 dB / 2° on 90 % of the points, 4 dB / 25° with coherence below 0.6 on the
+//! rest), both written by `cargo run --release --example make_frd`.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn tune() -> Command {
+    Command::cargo_bin("tune").unwrap()
+}
+
+fn json(args: &[&str]) -> (Option<i32>, Value) {
+    let out = tune().args(args).args(["--format", "json"]).output().unwrap();
+    let v =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code(), v)
+}
+
+fn gains(v: &Value) -> Vec<(String, f64)> {
+    v["gains"].as_object().unwrap().iter().map(|(k, x)| (k.clone(), x.as_f64().unwrap())).collect()
+}
+
+/// Writes the gains of a JSON report as `kp=..,ki=..` for `--gains`.
+fn gain_arg(v: &Value) -> String {
+    gains(v).iter().map(|(k, x)| format!("{k}={x:e}")).collect::<Vec<_>>().join(",")
+}
+
+/// The cascade H_BW optimum is sharp: the dense FRD reproduces the model's gains to 1 %.
+#[test]
+fn dense_frd_tunes_to_the_model_gains() {
+    let (_, model) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch.toml"]);
+    let (code, frd) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch-frd.toml"]);
+    assert_eq!(code, Some(0));
+    for ((k, a), (_, b)) in gains(&model).iter().zip(gains(&frd)) {
+        assert!(((b - a) / a).abs() < 0.01, "{k}: model {a}, FRD {b}");
+    }
+    assert!((frd["js"].as_f64().unwrap() / model["js"].as_f64().unwrap() - 1.0).abs() < 1e-4);
+    assert_eq!(frd["measured"]["kept"], 400);
+    assert!(frd["poles"].as_array().unwrap().is_empty());
+    assert!(frd["notes"][0].as_str().unwrap().contains("measured grid only"), "{frd}");
+}
+
+/// Where the optimum is flat (a plateau in one gain) the gains need not agree, but every
+/// design from the dense FRD is, on the model itself, as good as the model's own design: J_S
+/// within 1 % and J_R within 1e-4 of the bound. (The grid maximum of J_S can sit below the
+/// true peak by up to 0.6 % on the resonant PI-like loop: the grid spacing is 1.8 %.)
+#[test]
+fn dense_frd_designs_are_optimal_on_the_model() {
+    for (arch, req) in [("cascade", "lbw"), ("pi", "hbw"), ("pi", "lbw")] {
+        let (_, model) = json(&["--arch", arch, "--req", req, "data/pitch.toml"]);
+        let (_, frd) = json(&["--arch", arch, "--req", req, "data/pitch-frd.toml"]);
+        let g = gain_arg(&frd);
+        let (_, check) = json(&["analyze", "--arch", arch, "--req", req, "--gains", &g, "data/pitch.toml"]);
+        let (js0, js) = (model["js"].as_f64().unwrap(), check["js"].as_f64().unwrap());
+        assert!(js <= js0 * 1.01, "{arch} {req}: model optimum {js0}, FRD design on the model {js}");
+        assert!(check["jr"].as_f64().unwrap() <= 1.0 + 1e-4, "{arch} {req}: {check}");
+        assert_eq!(check["stable"], true);
+    }
+}
+
+/// Stated tolerance for the noisy data: every gain within 5 % of the model's design, and the
+/// design, evaluated on the true model, within 3 % of the optimal J_S with J_R ≤ 1.05.
+#[test]
+fn noisy_frd_tunes_within_the_stated_tolerance() {
+    let (_, model) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch.toml"]);
+    let (code, frd) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch-frd-noisy.toml"]);
+    assert_eq!(code, Some(0));
+    for ((k, a), (_, b)) in gains(&model).iter().zip(gains(&frd)) {
+        assert!(((b - a) / a).abs() < 0.05, "{k}: model {a}, noisy FRD {b}");
+    }
+    let (_, check) =
+        json(&["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gain_arg(&frd), "data/pitch.toml"]);
+    let js0 = model["js"].as_f64().unwrap();
+    assert!(check["js"].as_f64().unwrap() <= 1.03 * js0, "{check}");
+    assert!(check["jr"].as_f64().unwrap() <= 1.05, "{check}");
+}
+
+/// Points below `min_coherence` are dropped, and only those.
+#[test]
+fn low_coherence_points_are_dropped() {
+    let csv = std::fs::read_to_string("data/pitch-frd-noisy.csv").unwrap();
+    let low = csv
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("omega"))
+        .filter(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap() < 0.6)
+        .count();
+    assert!(low > 20, "the noisy file should have a poorly excited band");
+    let (_, v) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch-frd-noisy.toml"]);
+    assert_eq!(v["measured"]["dropped"].as_u64().unwrap() as usize, low);
+    assert_eq!(v["measured"]["kept"].as_u64().unwrap() as usize, 400 - low);
+}
+
+/// Data from a stable plant declared to have one unstable pole: no gains pass the Nyquist
+/// test, so nothing feasible is found (exit 3), rather than a silently wrong design.
+#[test]
+fn the_declared_unstable_pole_count_is_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = std::fs::canonicalize("data/pitch-frd.csv").unwrap();
+    let m = dir.path().join("m.toml");
+    std::fs::write(&m, format!("[frd]\nfile = {:?}\nunstable_poles = 1\n", csv.display().to_string())).unwrap();
+    let out = tune().args(["--arch", "cascade", "--req", "hbw"]).arg(&m).output().unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn stderr_of(dir: &std::path::Path, toml: &str, csv: Option<&str>, args: &[&str]) -> (Option<i32>, String) {
+    if let Some(c) = csv {
+        std::fs::write(dir.join("d.csv"), c).unwrap();
+    }
+    let m = dir.join("m.toml");
+    std::fs::write(&m, toml).unwrap();
+    let out = tune().args(args).arg(&m).output().unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+}
+
+#[test]
+fn bad_frd_input_is_a_one_line_error_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tune_args = ["--arch", "cascade", "--req", "hbw"];
+    let cases: [(&str, Option<&str>, &str); 6] = [
+        ("[frd]\nfile = \"d.csv\"\n", Some("omega_rad_s,mag_db,phase_deg\n1,0,0\n2,abc,0\n"), "line 3"),
+        ("[frd]\nfile = \"d.csv\"\n", Some("omega,mag_db,phase_deg\n1,0,0\n2,0,0\n"), "omega_rad_s or freq_hz"),
+        ("[frd]\nfile = \"d.csv\"\n", Some("omega_rad_s,mag_db,phase_deg\n2,0,0\n1,0,0\n"), "increase"),
+        ("[frd]\nfile = \"missing.csv\"\n", None, "missing.csv"),
+        ("[frd]\nfile = \"d.csv\"\nmin_coherence = 1.5\n", None, "frd.min_coherence"),
+        ("[frd]\nfile = \"d.csv\"\n[tf]\nnum = [1.0]\nden = [1.0, 1.0]\n", None, "exactly one"),
+    ];
+    for (toml, csv, want) in cases {
+        let (code, err) = stderr_of(d, toml, csv, &tune_args);
+        assert_eq!(code, Some(2), "{toml}: {err}");
+        assert!(err.contains(want), "{toml}: wanted `{want}` in {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
+
+/// `norm` and `simulate` need a parametric model and say so.
+#[test]
+fn norm_and_simulate_refuse_measured_data() {
+    let out = tune().args(["norm", "data/pitch-frd.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("parametric model"));
+    let out = tune()
+        .args(["simulate", "--arch", "cascade", "--gains", "kp=0.23,ki=0.46,kd=0.005,kr=14.4", "data/pitch-frd.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("parametric model"));
+}

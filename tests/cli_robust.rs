@@ -1,0 +1,150 @@
+//! Robust multi-model tuning (`tune --robust`, `tune analyze --robust`) through the real binary,
+//! on `data/pitch-uncertain.toml`: the reference pitch model (`data/pitch.toml`, fitted to the
+//! paper's Tables 3–4) with its gain within ±20 % and its delay within ±50 %.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn tune() -> Command {
+    Command::cargo_bin("tune").unwrap()
+}
+
+fn json(args: &[&str]) -> (Option<i32>, Value) {
+    let out = tune().args(args).args(["--format", "json"]).output().unwrap();
+    let v =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code(), v)
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+/// The nominal C_L design violates J_R ≤ 1 on the family (worst at +20 % gain and +50 %
+/// delay); the robust design meets the requirement on every member and on the 121-member
+/// re-check, at a small cost in nominal J_S.
+#[test]
+fn robust_design_holds_where_the_nominal_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let nominal = dir.path().join("c_l.toml");
+    let robust = dir.path().join("c_l_rob.toml");
+    tune().args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "-o"]).arg(&nominal).assert().success();
+
+    let (code, v) = json(&[
+        "analyze",
+        "--robust",
+        "--req",
+        "lbw",
+        "--gains",
+        nominal.to_str().unwrap(),
+        "data/pitch-uncertain.toml",
+    ]);
+    assert_eq!(code, Some(3), "the nominal design is infeasible on the family");
+    let r = &v["robust"];
+    assert!(f(&r["worst_jr"]) > 10.0 && f(&r["worst_js"]) > 1.0, "{r}");
+    assert_eq!(r["met"], false);
+
+    let (code, v) = json(&["--robust", "--arch", "cascade", "--req", "lbw", "data/pitch-uncertain.toml"]);
+    assert_eq!(code, Some(0));
+    let r = &v["robust"];
+    assert_eq!(r["met"], true);
+    let members = r["members"].as_array().unwrap();
+    assert_eq!(members.len(), 9, "3 gains × 3 delays, the nominal at the centre");
+    assert_eq!(members[0]["label"], "nominal");
+    for m in members {
+        assert_eq!(m["stable"], true, "{m}");
+        assert!(f(&m["jr"]) <= 1.0 + 1e-6, "{m}");
+        assert!(f(&m["js"]) <= f(&r["worst_js"]) && f(&r["worst_js"]) < 0.8, "{m}");
+    }
+    // The worst J_S and J_R members are marked, and the worst case is what was reported.
+    let active_js: Vec<_> = members.iter().filter(|m| m["active_js"] == true).collect();
+    assert_eq!(active_js.len(), 1);
+    assert_eq!(f(&active_js[0]["js"]), f(&r["worst_js"]));
+    assert!(members.iter().any(|m| m["active_jr"] == true && m["label"] == "gain 1.2, delay 10.41 ms"));
+    let check = &r["check"];
+    assert_eq!(check["members"], 121);
+    assert_eq!(check["all_stable"], true);
+    assert!(f(&check["worst_jr"]) <= 1.0 + 1e-3 && f(&check["worst_js"]) <= f(&r["worst_js"]) * (1.0 + 1e-3));
+    // The nominal member pays a little for robustness.
+    assert!(f(&v["js"]) > 0.7548 && f(&v["js"]) < 0.8, "{}", v["js"]);
+
+    // The written gains file reads back into the robust analysis with the same worst case.
+    tune()
+        .args(["--robust", "--arch", "cascade", "--req", "lbw", "data/pitch-uncertain.toml", "-o"])
+        .arg(&robust)
+        .assert()
+        .success();
+    let (code, back) = json(&[
+        "analyze",
+        "--robust",
+        "--req",
+        "lbw",
+        "--gains",
+        robust.to_str().unwrap(),
+        "data/pitch-uncertain.toml",
+    ]);
+    assert_eq!(code, Some(0));
+    assert!((f(&back["robust"]["worst_js"]) / f(&r["worst_js"]) - 1.0).abs() < 1e-12);
+    let text = std::fs::read_to_string(&robust).unwrap();
+    assert!(text.contains("robust_worst_js") && text.contains("robust_members = 9"), "{text}");
+}
+
+#[test]
+fn robust_tuning_is_deterministic() {
+    let args = ["--robust", "--arch", "pi", "--req", "lbw", "data/pitch-uncertain.toml"];
+    let (_, a) = json(&args);
+    let (_, b) = json(&args);
+    assert_eq!(a["gains"], b["gains"]);
+    assert_eq!(a["robust"]["members"], b["robust"]["members"]);
+}
+
+/// Further models in `models = [...]` join the family, each at every gain sample.
+#[test]
+fn listed_models_join_the_family() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("nominal.toml"),
+        "[tf]\nnum = [9216.69, 23244.8]\nden = [1.0, 20.8856, 110.458, 860.449]\ndelay = 0.006943\n\
+         [uncertainty]\ngain = [0.9, 1.1]\nmodels = [\"heavy.toml\"]\nsamples = 2\ncheck_samples = 3\n",
+    )
+    .unwrap();
+    // A heavier airframe: 25 % less gain, the same poles.
+    std::fs::write(
+        d.join("heavy.toml"),
+        "[tf]\nnum = [6912.52, 17433.6]\nden = [1.0, 20.8856, 110.458, 860.449]\ndelay = 0.006943\n",
+    )
+    .unwrap();
+    let (code, v) = json(&["--robust", "--arch", "cascade", "--req", "lbw", d.join("nominal.toml").to_str().unwrap()]);
+    assert!(code == Some(0) || code == Some(1), "{v}");
+    let labels: Vec<&str> =
+        v["robust"]["members"].as_array().unwrap().iter().map(|m| m["label"].as_str().unwrap()).collect();
+    assert_eq!(labels, ["nominal", "gain 0.9", "gain 1.1", "heavy.toml, gain 0.9", "heavy.toml, gain 1.1"]);
+    for m in v["robust"]["members"].as_array().unwrap() {
+        assert!(f(&m["jr"]) <= 1.0 + 1e-6, "{m}");
+    }
+}
+
+#[test]
+fn bad_uncertainty_is_a_one_line_error_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let tf = "[tf]\nnum = [1.0]\nden = [1.0, 1.0]\n";
+    let cases = [
+        ("", "needs an [uncertainty] table"),
+        ("[uncertainty]\ngain = [1.2, 0.8]\n", "uncertainty.gain"),
+        ("[uncertainty]\ngain = [-0.2, 0.8]\n", "uncertainty.gain"),
+        ("[uncertainty]\ndelay = [-0.001, 0.01]\n", "uncertainty.delay"),
+        ("[uncertainty]\ngain = [0.8, 1.2]\nsamples = 30\n", "uncertainty.samples"),
+        ("[uncertainty]\ngian = [0.8, 1.2]\n", "unknown field `gian`"),
+        ("[uncertainty]\nmodels = [\"missing.toml\"]\n", "missing.toml"),
+    ];
+    for (extra, want) in cases {
+        let m = dir.path().join("m.toml");
+        std::fs::write(&m, format!("{tf}{extra}")).unwrap();
+        let out = tune().args(["--robust", "--arch", "cascade", "--req", "lbw"]).arg(&m).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra}: {err}");
+        assert!(err.contains(want), "{extra}: wanted `{want}` in {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
