@@ -36,4 +36,13 @@ $T simulate --gains "$out/paper/C_H.toml" data/pitch.toml --scenario rotation --
 mkdir -p "$out/sweep"
 $T sweep --arch cascade,pi data/pitch.toml --grid drb=1:12:0.5 --grid hf_db=3,6 \
    -o "$out/sweep/tradeoff.csv" --plot "$out/sweep" 2> "$out/sweep/summary.txt"
+# Robust tuning (issue 7): the nominal C_L and the robust design on the uncertain family.
+mkdir -p "$out/robust"
+$T --arch cascade --req lbw data/pitch.toml -o "$out/robust/c_l.toml"
+$T --robust --arch cascade --req lbw data/pitch-uncertain.toml -o "$out/robust/c_l_rob.toml" --plot "$out/robust"
+$T analyze --robust --req lbw --compare "$out/robust/c_l.toml" "$out/robust/c_l_rob.toml" data/pitch-uncertain.toml \
+   > "$out/robust/report.txt" || true
+# Tuning from a measured frequency response (issue 7): the noisy example data.
+mkdir -p "$out/frd"
+$T --arch cascade --req hbw data/pitch-frd-noisy.toml -o "$out/frd/c_h_frd.toml" --plot "$out/frd"
 echo "figures in $out"
