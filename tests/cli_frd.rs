@@ -5,19 +5,10 @@
 //! seeded noise (0.3 dB / 2° on 90 % of the points, 4 dB / 25° with coherence below 0.6 on the
 //! rest), both written by `cargo run --release --example make_frd`.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{tune, tune_json as json};
 use serde_json::Value;
-
-fn tune() -> Command {
-    Command::cargo_bin("tune").unwrap()
-}
-
-fn json(args: &[&str]) -> (Option<i32>, Value) {
-    let out = tune().args(args).args(["--format", "json"]).output().unwrap();
-    let v =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
-    (out.status.code(), v)
-}
 
 fn gains(v: &Value) -> Vec<(String, f64)> {
     v["gains"].as_object().unwrap().iter().map(|(k, x)| (k.clone(), x.as_f64().unwrap())).collect()

@@ -2,19 +2,10 @@
 //! on `data/pitch-uncertain.toml`: the reference pitch model (`data/pitch.toml`, fitted to the
 //! paper's Tables 3–4) with its gain within ±20 % and its delay within ±50 %.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{tune, tune_json as json};
 use serde_json::Value;
-
-fn tune() -> Command {
-    Command::cargo_bin("tune").unwrap()
-}
-
-fn json(args: &[&str]) -> (Option<i32>, Value) {
-    let out = tune().args(args).args(["--format", "json"]).output().unwrap();
-    let v =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
-    (out.status.code(), v)
-}
 
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
@@ -54,6 +45,9 @@ fn robust_design_holds_where_the_nominal_fails() {
     for m in members {
         assert_eq!(m["stable"], true, "{m}");
         assert!(f(&m["jr"]) <= 1.0 + 1e-6, "{m}");
+        // Synthesis is on the Padé delay; the exact delay agrees to well inside 1e-3 here.
+        assert!((f(&m["jr_exact"]) / f(&m["jr"]) - 1.0).abs() < 1e-3, "{m}");
+        assert!((f(&m["js_exact"]) / f(&m["js"]) - 1.0).abs() < 1e-3, "{m}");
         assert!(f(&m["js"]) <= f(&r["worst_js"]) && f(&r["worst_js"]) < 0.8, "{m}");
     }
     // The worst J_S and J_R members are marked, and the worst case is what was reported.

@@ -140,6 +140,11 @@ pub struct MemberReport {
     pub js: f64,
     /// `J_R`.
     pub jr: f64,
+    /// `J_S` with the exact delay `e^{-jωτ}` on a dense grid (the synthesis uses the Padé
+    /// approximant).
+    pub js_exact: f64,
+    /// `J_R` with the exact delay.
+    pub jr_exact: f64,
     /// Achieved disturbance-rejection bandwidth (rad/s).
     pub drb_rad_s: Option<f64>,
     /// Complementary-sensitivity bandwidth (rad/s).
@@ -216,6 +221,8 @@ pub fn member_reports(family: &Family, members: &[MemberSpec], gains: &Gains) ->
                 delay_s: m.delay,
                 js: a.js,
                 jr: a.jr,
+                js_exact: a.js_exact,
+                jr_exact: a.jr_exact,
                 drb_rad_s: a.metrics.drb_rad_s,
                 omega_t_rad_s: a.metrics.omega_t_rad_s,
                 stable: a.stable,

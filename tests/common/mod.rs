@@ -39,3 +39,17 @@ pub fn random_stable(n: usize, m: usize, p: usize, zmin: f64, with_d: bool, seed
 pub fn random_transform(n: usize, spread: f64, rng: &mut impl Rng) -> DMatrix<f64> {
     DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 } + spread * (rng.random::<f64>() - 0.5))
 }
+
+/// The `tune` binary.
+pub fn tune() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("tune").unwrap()
+}
+
+/// Runs `tune ARGS --format json`: the exit status and the parsed report (panics, showing
+/// stderr, when stdout is not JSON).
+pub fn tune_json(args: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let out = tune().args(args).args(["--format", "json"]).output().unwrap();
+    let v =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code(), v)
+}

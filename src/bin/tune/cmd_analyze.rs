@@ -3,7 +3,7 @@
 use crate::cli::AnalyzeArgs;
 use crate::exit::{bad_input, worst, Exit};
 use crate::io::read_text;
-use crate::report::{Report, Search};
+use crate::report::{Report, ReportSet, Search};
 use crate::setup::{build_problem, load_plant, load_requirement, report_format};
 use anyhow::Result;
 use attune::arch::Arch;
@@ -109,8 +109,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         analyses.push(a);
     }
     let model = model_path.display().to_string();
-    let mut texts = Vec::new();
-    let mut jsons = Vec::new();
+    let mut set = ReportSet::new(entries.len() > 1, fmt);
     let mut warnings_all = Vec::new();
     for ((label, seconds), (problem, a)) in reports.iter().zip(problems.iter().zip(&analyses)) {
         let warnings = Report::delay_warnings(problem, a);
@@ -121,15 +120,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             requirement: &req,
             problem,
             analysis: a,
-            search: Search {
-                iterations: 0,
-                evaluations: 1,
-                termination: "none (analysis of given gains)".into(),
-                starts: 0,
-                seed: None,
-                best_start: None,
-                feasible_starts: 0,
-            },
+            search: Search::analysis(1),
             seconds: *seconds,
             warnings: warnings.clone(),
             notes: loaded.frd.iter().map(|f| f.note()).collect(),
@@ -137,20 +128,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             extra: None,
         };
         warnings_all.extend(warnings.into_iter().map(|w| format!("{label}: {w}")));
-        if entries.len() > 1 {
-            texts.push(format!("== {label}\n{}", report.text()));
-            let mut j = report.json();
-            j["label"] = serde_json::Value::String(label.clone());
-            jsons.push(j);
-        } else {
-            texts.push(report.render(fmt));
-        }
+        set.push(label, &report);
     }
-    let out = if entries.len() > 1 && fmt == crate::cli::ReportFormat::Json {
-        serde_json::to_string_pretty(&jsons)? + "\n"
-    } else {
-        texts.join("\n")
-    };
+    let out = set.render()?;
     crate::io::emit(args.output.output.as_deref(), &out)?;
     for w in &warnings_all {
         eprintln!("warning: {w}");

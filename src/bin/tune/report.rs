@@ -19,6 +19,55 @@ pub struct Search {
     pub feasible_starts: usize,
 }
 
+impl Search {
+    /// The search line of an analysis of given gains (no tuning).
+    pub fn analysis(evaluations: usize) -> Search {
+        Search {
+            iterations: 0,
+            evaluations,
+            termination: "none (analysis of given gains)".into(),
+            starts: 0,
+            seed: None,
+            best_start: None,
+            feasible_starts: 0,
+        }
+    }
+}
+
+/// The reports of one gain set, or of several (`tune analyze --compare`): several are headed
+/// `== LABEL` in text and form a JSON array with a `label` key each.
+pub struct ReportSet {
+    multi: bool,
+    format: ReportFormat,
+    texts: Vec<String>,
+    jsons: Vec<Value>,
+}
+
+impl ReportSet {
+    pub fn new(multi: bool, format: ReportFormat) -> ReportSet {
+        ReportSet { multi, format, texts: Vec::new(), jsons: Vec::new() }
+    }
+
+    pub fn push(&mut self, label: &str, report: &Report) {
+        if self.multi {
+            self.texts.push(format!("== {label}\n{}", report.text()));
+            let mut j = report.json();
+            j["label"] = Value::String(label.to_string());
+            self.jsons.push(j);
+        } else {
+            self.texts.push(report.render(self.format));
+        }
+    }
+
+    pub fn render(&self) -> anyhow::Result<String> {
+        Ok(if self.multi && self.format == ReportFormat::Json {
+            serde_json::to_string_pretty(&self.jsons)? + "\n"
+        } else {
+            self.texts.join("\n")
+        })
+    }
+}
+
 /// Everything a report shows.
 pub struct Report<'a> {
     pub model: &'a str,

@@ -3,7 +3,7 @@
 use crate::cli::{AnalyzeArgs, TuneArgs};
 use crate::exit::{bad_input, worst, Exit};
 use crate::fmt::num;
-use crate::report::{Extra, Report, Search};
+use crate::report::{Extra, Report, ReportSet, Search};
 use crate::setup::{
     build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, report_format, Loaded,
 };
@@ -140,6 +140,20 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         check.worst_jr_member,
         if check.all_stable { "all stable" } else { "SOME UNSTABLE" }
     );
+    // The synthesis uses the Padé delay; say where the exact delay tells otherwise.
+    let rel = |a: f64, b: f64| if a.is_finite() && b.is_finite() { (a - b).abs() / b.abs().max(1e-300) } else { 0.0 };
+    for m in members {
+        for (name, v, e) in [("J_S", m.js, m.js_exact), ("J_R", m.jr, m.jr_exact)] {
+            if rel(v, e) > 1e-3 {
+                text += &format!(
+                    "warning    member {}: {name} is {} with the Padé delay but {} with the exact delay; consider a higher --pade\n",
+                    m.label,
+                    num(v, 6),
+                    num(e, 6)
+                );
+            }
+        }
+    }
     if !added.is_empty() {
         text +=
             &format!("           the re-check added {} to the synthesis family ({rounds} rounds)\n", added.join("; "));
@@ -158,6 +172,7 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     let json = json!({
         "members": members.iter().map(|m| json!({
             "label": m.label, "gain": m.gain, "delay_s": m.delay_s, "js": fin(m.js), "jr": fin(m.jr),
+            "js_exact": fin(m.js_exact), "jr_exact": fin(m.jr_exact),
             "drb_rad_s": m.drb_rad_s, "omega_t_rad_s": m.omega_t_rad_s, "stable": m.stable,
             "active_js": m.active_js, "active_jr": m.active_jr,
         })).collect::<Vec<_>>(),
@@ -333,7 +348,7 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
     }
     let model_str = model_path.display().to_string();
     let mut status = Exit::Ok;
-    let (mut texts, mut jsons) = (Vec::new(), Vec::new());
+    let mut set = ReportSet::new(entries.len() > 1, fmt);
     for (label, gains, filter) in entries {
         let mut pargs = args.problem.clone();
         if pargs.deriv_filter.is_none() {
@@ -357,35 +372,16 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
             requirement: &req,
             problem: &problem,
             analysis: &a,
-            search: Search {
-                iterations: 0,
-                evaluations: members.len() + check.members,
-                termination: "none (analysis of given gains)".into(),
-                starts: 0,
-                seed: None,
-                best_start: None,
-                feasible_starts: 0,
-            },
+            search: Search::analysis(members.len() + check.members),
             seconds,
             warnings: Report::delay_warnings(&problem, &a),
             notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
             measured: lf.nominal.frd.as_ref().map(|f| f.json()),
             extra: Some(extra(&lf, &members, &check, 0, &[])),
         };
-        if entries.len() > 1 {
-            texts.push(format!("== {label}\n{}", report.text()));
-            let mut j = report.json();
-            j["label"] = serde_json::Value::String(label.clone());
-            jsons.push(j);
-        } else {
-            texts.push(report.render(fmt));
-        }
+        set.push(label, &report);
     }
-    let out = if entries.len() > 1 && fmt == crate::cli::ReportFormat::Json {
-        serde_json::to_string_pretty(&jsons)? + "\n"
-    } else {
-        texts.join("\n")
-    };
+    let out = set.render()?;
     crate::io::emit(args.output.output.as_deref(), &out)?;
     Ok(status)
 }
