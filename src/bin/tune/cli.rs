@@ -52,6 +52,13 @@ Without a subcommand, `tune` tunes:
 
     tune --arch cascade --req hbw data/pitch.toml
 
+The model is a transfer function, state space or zero-pole-gain model ([tf], [ss], [zpk]) or a \
+measured frequency response ([frd], a CSV of magnitude and phase; results then hold on the \
+measured grid). With an [uncertainty] table (gain and delay ranges, further models), --robust \
+tunes one gain set for the whole family:
+
+    tune --robust --arch cascade --req lbw data/pitch-uncertain.toml
+
 Exit status: 0 success (requirement met); 1 tuned but requirement not met (J_S > 1); \
 2 bad input; 3 no feasible stabilising gains; 4 numerical failure or output not written; \
 5 interrupted (tune sweep: rerun with --resume).";
@@ -207,7 +214,8 @@ pub struct ExportArgs {
 
 #[derive(Args, Debug)]
 pub struct TuneArgs {
-    /// The identified single-axis model (TOML model file).
+    /// The identified single-axis model (TOML model file: [tf], [ss], [zpk] or measured [frd]
+    /// data, optionally with an [uncertainty] table for --robust).
     #[arg(value_name = "MODEL", required_unless_present_any = ["roll", "pitch", "yaw"], conflicts_with_all = ["roll", "pitch", "yaw"])]
     pub model: Option<PathBuf>,
     /// Three-axis tuning: the roll model (with --pitch and --yaw). Writes one gains file with
