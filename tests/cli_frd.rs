@@ -140,3 +140,94 @@ fn norm_and_simulate_refuse_measured_data() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("parametric model"));
 }
+
+/// Writes `G(jω)` of a model file's plant (exact delay) at 400 log-spaced points from 0.5 to
+/// 600 rad/s, as `make_frd` does, and a `[frd]` model file for it.
+fn sampled_frd(dir: &std::path::Path, model_toml: &str, unstable_poles: usize) -> std::path::PathBuf {
+    let model = attune::spec::Model::parse(model_toml).unwrap();
+    let plant = attune::tuning::AxisPlant::from_lti(model.lti().unwrap()).unwrap();
+    let mut csv = String::from("omega_rad_s,mag_db,phase_deg\n");
+    for w in attune::lti::log_grid(0.5, 600.0, 400) {
+        let g = plant.rate_response(w);
+        csv += &format!("{w:.12e},{:.12e},{:.12e}\n", 20.0 * g.norm().log10(), g.arg().to_degrees());
+    }
+    std::fs::write(dir.join("g.csv"), csv).unwrap();
+    let m = dir.join(format!("g{unstable_poles}.toml"));
+    std::fs::write(&m, format!("[frd]\nfile = \"g.csv\"\nunstable_poles = {unstable_poles}\n")).unwrap();
+    m
+}
+
+/// The reference pitch model with its real pole moved to s = +3 (open-loop unstable, as an
+/// airframe with an unstable mode): tuned from its sampled response with `unstable_poles = 1`,
+/// the cascade H_BW design matches the one tuned on the model (J_S within 1e-3, gains within
+/// 2 %) and is stable on the model; declaring 0 unstable poles finds nothing (exit 3).
+#[test]
+fn unstable_plants_tune_from_data_with_their_pole_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let tf = "[tf]\nnum = [9216.69, 23244.8]\nden = [1.0, 0.506955970284682, 38.99099265368363, -148.535581693613]\n\
+              delay = 0.006943\n";
+    let model = dir.path().join("unstable.toml");
+    std::fs::write(&model, tf).unwrap();
+    let m = model.to_str().unwrap();
+    let (code, reference) = json(&["--arch", "cascade", "--req", "hbw", m]);
+    assert_eq!(code, Some(0), "{reference}");
+    let frd = sampled_frd(dir.path(), tf, 1);
+    let (code, v) = json(&["--arch", "cascade", "--req", "hbw", frd.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{v}");
+    assert!((f(&v["js"]) / f(&reference["js"]) - 1.0).abs() < 1e-3, "{} vs {}", v["js"], reference["js"]);
+    for ((k, a), (_, b)) in gains(&reference).iter().zip(gains(&v)) {
+        assert!(((b - a) / a).abs() < 0.02, "{k}: model {a}, FRD {b}");
+    }
+    let (_, check) = json(&["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gain_arg(&v), m]);
+    assert_eq!(check["stable"], true, "{check}");
+    assert_eq!(v["measured"]["nyquist"], "stable");
+    // A design with a closed-loop pole pair at 3.5e-4 ± 12.15j (found by an earlier version,
+    // which followed the phase of 1 + L_u across the near-zero between two points and called
+    // it stable): the test now says the grid cannot resolve it.
+    let near_axis = "kp=0.0116180,ki=0.00197093,kd=1.99473e-4,kr=0.885859";
+    let out =
+        tune().args(["analyze", "--arch", "cascade", "--req", "hbw", "--gains", near_axis]).arg(&frd).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("too close to -1"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let wrong = sampled_frd(dir.path(), tf, 0);
+    let out = tune().args(["--arch", "cascade", "--req", "hbw"]).arg(&wrong).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+}
+
+/// Data that stop below the crossover cannot decide stability: a design stable on the model
+/// is reported as not verified (with the reason), and a design tuned on such data carries a
+/// warning that the data range limits it.
+#[test]
+fn data_that_do_not_bracket_the_crossover_are_reported_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = std::fs::read_to_string("data/pitch-frd.csv").unwrap();
+    let kept: Vec<&str> = csv
+        .lines()
+        .filter(|l| {
+            l.starts_with('#') || l.starts_with("omega") || l.split(',').next().unwrap().parse::<f64>().unwrap() < 20.0
+        })
+        .collect();
+    std::fs::write(dir.path().join("t.csv"), kept.join("\n") + "\n").unwrap();
+    let m = dir.path().join("t.toml");
+    std::fs::write(&m, "[frd]\nfile = \"t.csv\"\n").unwrap();
+    let (_, model) = json(&["--arch", "cascade", "--req", "hbw", "data/pitch.toml"]);
+    let out = tune()
+        .args(["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gain_arg(&model)])
+        .arg(&m)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("NOT VERIFIED by the data") && text.contains("beyond the crossover"), "{text}");
+    let (_, v) = json(&["--arch", "cascade", "--req", "hbw", m.to_str().unwrap()]);
+    let warnings = v["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w.as_str().unwrap().contains("data range may be limiting")), "{v}");
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}

@@ -142,3 +142,23 @@ fn bad_uncertainty_is_a_one_line_error_with_exit_2() {
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     }
 }
+
+/// A family wider than any one design can hold: the dense re-check finds unstable members, adds
+/// the worst to the synthesis family (up to three rounds) and the run exits 3.
+#[test]
+fn an_unstable_dense_member_makes_the_run_infeasible() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("wide.toml");
+    std::fs::write(
+        &m,
+        "[tf]\nnum = [9216.69, 23244.8]\nden = [1.0, 20.8856, 110.458, 860.449]\ndelay = 0.006943\n\
+         [uncertainty]\ngain = [0.2, 5.0]\ndelay = [0.001, 0.05]\nsamples = 2\ncheck_samples = 15\n",
+    )
+    .unwrap();
+    let (code, v) = json(&["--robust", "--arch", "cascade", "--req", "hbw", m.to_str().unwrap()]);
+    assert_eq!(code, Some(3), "{}", v["robust"]);
+    let r = &v["robust"];
+    assert_eq!(r["check"]["all_stable"], false);
+    assert_eq!(r["met"], false);
+    assert!(r["rounds"].as_u64().unwrap() > 1 && !r["added"].as_array().unwrap().is_empty(), "{r}");
+}

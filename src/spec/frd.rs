@@ -25,11 +25,15 @@ pub struct FrdData {
     pub points: usize,
     /// Points dropped for coherence below the threshold.
     pub dropped: usize,
+    /// Whether the file has a coherence column (without one, nothing is dropped).
+    pub has_coherence: bool,
 }
 
 /// Parses an FRD CSV text, dropping points with coherence below `min_coherence`. Errors name
 /// the line and the column.
 pub fn parse_frd_csv(text: &str, min_coherence: f64) -> Result<FrdData, SpecError> {
+    // Spreadsheets write "CSV UTF-8" with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let (hline, header) = lines.next().ok_or_else(|| SpecError::new("", "empty FRD file: no header line"))?;
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_ascii_lowercase()).collect();
@@ -87,7 +91,14 @@ pub fn parse_frd_csv(text: &str, min_coherence: f64) -> Result<FrdData, SpecErro
             ));
         }
         last = w;
-        let mag = 10f64.powf(num(mag_col)? / 20.0);
+        let mag_db = num(mag_col)?;
+        if mag_db.abs() > 600.0 {
+            return Err(SpecError::new(
+                format!("{} column mag_db", at(l)),
+                format!("{mag_db} dB is outside ±600 dB (not a magnitude in dB?)"),
+            ));
+        }
+        let mag = 10f64.powf(mag_db / 20.0);
         let ph = num(ph_col)?.to_radians();
         points += 1;
         if let Some(c) = coh_col {
@@ -113,7 +124,7 @@ pub fn parse_frd_csv(text: &str, min_coherence: f64) -> Result<FrdData, SpecErro
         ));
     }
     let frd = Frd::new(omega, resp).map_err(|e| SpecError::new("", e.to_string()))?;
-    Ok(FrdData { frd, points, dropped })
+    Ok(FrdData { frd, points, dropped, has_coherence: coh_col.is_some() })
 }
 
 #[cfg(test)]
@@ -143,5 +154,13 @@ mod tests {
         assert!(e.reason.contains("unknown column `snr`"), "{e}");
         let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg,coherence\n1,0,0,0.1\n2,0,0,0.2\n", 0.5).unwrap_err();
         assert!(e.reason.contains("0 usable points"), "{e}");
+        let e = parse_frd_csv("omega_rad_s,mag_db,phase_deg\n1,0,0\n2,1e6,0\n", 0.0).unwrap_err();
+        assert_eq!(e.key, "line 3 column mag_db");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_ignored() {
+        let d = parse_frd_csv("\u{feff}omega_rad_s,mag_db,phase_deg\n1,0,0\n2,0,0\n", 0.6).unwrap();
+        assert_eq!((d.points, d.dropped, d.has_coherence), (2, 0, false));
     }
 }

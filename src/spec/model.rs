@@ -413,6 +413,9 @@ impl Model {
         if let Some(f) = doc.frd {
             let file =
                 f.file.ok_or_else(|| SpecError::new("frd.file", "missing: the CSV file of the measured response"))?;
+            if file.trim().is_empty() {
+                return Err(SpecError::new("frd.file", "is empty: give the CSV file of the measured response"));
+            }
             let min_coherence = finite("frd.min_coherence", f.min_coherence.unwrap_or(0.6))?;
             if !(0.0..=1.0).contains(&min_coherence) {
                 return Err(SpecError::new("frd.min_coherence", format!("{min_coherence} is outside [0, 1]")));

@@ -19,7 +19,8 @@
 //! `|L_u(jω₁)| > 2` and `|L_u(jω_N)| < 1/2`: the data must bracket the crossover. Otherwise
 //! the loop is declared not verified (treated as unstable). Between points the phase of `Δ` is
 //! followed by its smallest change, so the grid must be dense where `Δ` turns fast (near
-//! `−1`). `G` is assumed to have no pole or zero at `s = 0`.
+//! `−1`): a turn of more than [`MAX_STEP`] between two points makes the loop unverified.
+//! `G` is assumed to have no pole or zero at `s = 0`.
 
 use crate::arch::ControlLaw;
 use crate::linalg::C64;
@@ -31,33 +32,64 @@ fn controller(law: &ControlLaw, gains: &[f64; 4], omega: f64) -> C64 {
     k[0] + k[1] * s + k[2] * s * s
 }
 
+/// The largest turn of `Δ` between two data points that the test follows (90°): a larger one
+/// means `Δ` passes close to 0 between them, where the grid cannot tell on which side.
+pub const MAX_STEP: f64 = FRAC_PI_2;
+
+/// What the Nyquist test on the data concludes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Verdict {
+    /// The closed loop is stable.
+    Stable,
+    /// The closed loop is unstable (or has a pole on the measured axis).
+    Unstable,
+    /// The data cannot decide: the reason says what is missing.
+    Unverified(String),
+}
+
 /// Whether the loop closed with `gains` is stable, from `Δ(jω_k)` on the grid `omega`
 /// (increasing) and the number of unstable plant poles. See the module documentation.
 pub fn stable(law: &ControlLaw, gains: &[f64; 4], omega: &[f64], delta: &[C64], unstable_poles: usize) -> bool {
+    verdict(law, gains, omega, delta, unstable_poles) == Verdict::Stable
+}
+
+/// The Nyquist test with its reason when the data cannot decide (see [`stable`]).
+pub fn verdict(law: &ControlLaw, gains: &[f64; 4], omega: &[f64], delta: &[C64], unstable_poles: usize) -> Verdict {
     let n = omega.len();
     if n < 2 || delta.len() != n || delta.iter().any(|d| !(d.re.is_finite() && d.im.is_finite())) {
-        return false;
+        return Verdict::Unverified("the return difference is not finite on the grid".into());
     }
     let scale = delta.iter().fold(1.0f64, |m, d| m.max(d.norm()));
     if delta.iter().any(|d| d.norm() <= 1e-12 * scale) {
-        return false; // a closed-loop pole on the measured axis
+        return Verdict::Unstable; // a closed-loop pole on the measured axis
     }
     let one = C64::new(1.0, 0.0);
     let (l1, ln) = (delta[0] - one, delta[n - 1] - one);
-    if l1.norm() <= 2.0 || ln.norm() >= 0.5 {
-        return false;
+    if l1.norm() <= 2.0 {
+        return Verdict::Unverified(format!(
+            "the loop gain |L_u| is {:.3} at the first point ({} rad/s), not above 2: the data must start below the crossover",
+            l1.norm(),
+            crate::fmt_short(omega[0], 4)
+        ));
+    }
+    if ln.norm() >= 0.5 {
+        return Verdict::Unverified(format!(
+            "the loop gain |L_u| is {:.3} at the last point ({} rad/s), not below 0.5: the data must extend beyond the crossover",
+            ln.norm(),
+            crate::fmt_short(omega[n - 1], 4)
+        ));
     }
     // Poles of c at the origin: the slope of |c| two decades below the tracking start.
     let w1 = omega[0];
     let (w_lo, decades) = (w1 * 1e-7, 7.0);
     let (c_a, c_b) = (controller(law, gains, w_lo), controller(law, gains, w_lo * 10.0));
     if !(c_a.norm() > 0.0 && c_b.norm() > 0.0) {
-        return false;
+        return Verdict::Unverified("the controller vanishes at low frequency".into());
     }
     let nc = (c_a.norm() / c_b.norm()).log10().round() as i64;
     let k = nc + 1;
     if k < 0 {
-        return false;
+        return Verdict::Unverified("the controller has a zero at the origin".into());
     }
     // Continuous phase change of c from w_lo to w1 (20 points per decade).
     let steps = (decades * 20.0) as usize;
@@ -74,10 +106,29 @@ pub fn stable(law: &ControlLaw, gains: &[f64; 4], omega: &[f64], delta: &[C64], 
     let g1 = -l1 * s1 / prev;
     let sign = if g1.re >= 0.0 { 1.0 } else { -1.0 };
     let dphi_g = (g1 * sign).arg();
+    if dphi_g.abs() > 80f64.to_radians() {
+        return Verdict::Unverified(format!(
+            "the plant's phase at the first point ({} rad/s) is {:.0}° from its DC sign: the data must start below the plant's corners",
+            crate::fmt_short(w1, 4),
+            dphi_g.to_degrees()
+        ));
+    }
     // Phase of Δ from 0⁺ (where arg Δ = arg L_u) to ω₁, then along the data.
     let mut rel = dphi_c + dphi_g + (one + one / l1).arg();
     for i in 1..n {
-        rel += (delta[i] / delta[i - 1]).arg();
+        let step = (delta[i] / delta[i - 1]).arg();
+        if step.abs() > MAX_STEP {
+            // Δ passes close to 0 between the points (a lightly damped closed-loop pole near
+            // the axis): the direction of its turn cannot be told from the data.
+            return Verdict::Unverified(format!(
+                "the return difference turns by {:.0}° between the data points at {} and {} rad/s: \
+                 the loop passes too close to -1 there for the grid to resolve",
+                step.abs().to_degrees(),
+                crate::fmt_short(omega[i - 1], 4),
+                crate::fmt_short(omega[i], 4)
+            ));
+        }
+        rel += step;
     }
     // Δ → 1 beyond the data: close the phase onto the nearest multiple of 2π.
     let phi_l0 = (-c_a).arg() + if sign > 0.0 { 0.0 } else { PI } - FRAC_PI_2;
@@ -85,7 +136,11 @@ pub fn stable(law: &ControlLaw, gains: &[f64; 4], omega: &[f64], delta: &[C64], 
     let corr = 2.0 * PI * (phi_n / (2.0 * PI)).round() - phi_n;
     let total = rel + corr;
     let want = (2 * unstable_poles as i64 + k) as f64 * FRAC_PI_2;
-    (total - want).abs() < FRAC_PI_2 / 2.0
+    if (total - want).abs() < FRAC_PI_2 / 2.0 {
+        Verdict::Stable
+    } else {
+        Verdict::Unstable
+    }
 }
 
 #[cfg(test)]

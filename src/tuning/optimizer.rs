@@ -272,23 +272,42 @@ impl Runner<'_> {
     }
 
     /// The stability phase for measured plants, which have no spectral abscissa: finds a
-    /// stabilising anchor among ever slower heuristic designs
-    /// ([`super::tune::heuristic_gains`] at the requested bandwidth divided by `√2` up to
-    /// twelve times), then bisects on the segment (in log gains) from `x0` to the anchor for the
-    /// stable point closest to `x0`, and steps a quarter of the remaining way towards the anchor
-    /// for margin. Stability is the Nyquist test on the data.
+    /// stabilising anchor among heuristic designs ([`super::tune::heuristic_gains_with`]) —
+    /// the requested bandwidth scaled by `√2^k`, slower first and then faster, `k` up to 12 (an
+    /// unstable plant needs enough bandwidth, a long delay needs little), each with the rate
+    /// loop 4, 2.5, 1.6 and 6 times faster than the outer loop, and with the integral gain
+    /// divided by 4 and/or the derivative-like gain multiplied by 8 (an unstable plant needs
+    /// phase lead) — then bisects on the segment (in
+    /// log gains) from `x0` to the anchor for the stable point closest to `x0`, and steps a
+    /// quarter of the remaining way towards the anchor for margin. Stability is the Nyquist
+    /// test on the data.
     fn retreat(&mut self, x0: &[f64], iterations: &mut usize) -> Option<Vec<f64>> {
         let m = x0.len();
         let problem = &self.members[0];
         let wb = super::tune::requested_bandwidth(problem);
         let mut anchor = None;
-        for k in 0..=12 {
-            // x_of keeps the free gains (fixed ones stay fixed) and clamps them into the bounds.
-            let a = self.param.x_of(&super::tune::heuristic_gains(problem, wb * 0.5f64.powf(0.5 * k as f64)));
-            *iterations += 1;
-            if self.is_stable(&a) {
-                anchor = Some(a);
-                break;
+        // 0, −1, +1, −2, +2, …: slower first.
+        let scales = (0..=24).map(|i: i32| if i % 2 == 1 { -(i / 2 + 1) } else { i / 2 });
+        // The two integral-and-derivative-like gains: (K_I, K_D) of the cascade, (K_I, K_ωI) of
+        // the PI-like law.
+        let (i_int, i_der) = match problem.law.arch {
+            crate::arch::Arch::Cascade => (1, 2),
+            crate::arch::Arch::Pi => (2, 3),
+        };
+        'search: for k in scales.filter(|k| k.abs() <= 12) {
+            for ratio in [4.0, 2.5, 1.6, 6.0] {
+                for (fi, fd) in [(1.0, 1.0), (0.25, 1.0), (1.0, 8.0), (0.25, 8.0)] {
+                    let mut g = super::tune::heuristic_gains_with(problem, wb * 2f64.powf(0.5 * k as f64), ratio);
+                    g[i_int] *= fi;
+                    g[i_der] *= fd;
+                    // x_of keeps the free gains (fixed ones stay fixed) and clamps them into the bounds.
+                    let a = self.param.x_of(&g);
+                    *iterations += 1;
+                    if self.is_stable(&a) {
+                        anchor = Some(a);
+                        break 'search;
+                    }
+                }
             }
         }
         let anchor = anchor?;

@@ -196,6 +196,23 @@ impl Problem {
         Ok(Norms { js: ChannelNorm::of(&js), jr: ChannelNorm::of(&jr), stable: true, poles: js.poles })
     }
 
+    /// For measured data, the Nyquist verdict on the data with its reason when the data
+    /// cannot decide (`None` for a parametric model).
+    pub fn measured_verdict(&self, gains: &[f64; 4]) -> Option<super::nyquist::Verdict> {
+        let (_, unstable_poles) = self.plant.frd()?;
+        let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();
+        Some(super::nyquist::verdict(&self.law, gains, &self.grid, &deltas, unstable_poles))
+    }
+
+    /// For measured data, the loop gain `|L_u|` at the first and the last point (the Nyquist
+    /// test needs them above 2 and below 1/2).
+    pub fn measured_loop_ends(&self, gains: &[f64; 4]) -> Option<(f64, f64)> {
+        self.plant.frd()?;
+        let n = self.grid.len();
+        let one = C64::new(1.0, 0.0);
+        Some(((self.return_difference(0, gains) - one).norm(), (self.return_difference(n - 1, gains) - one).norm()))
+    }
+
     fn measured_norms(&self, gains: &[f64; 4]) -> Norms {
         let (_, unstable_poles) = self.plant.frd().expect("measured");
         let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();

@@ -130,8 +130,13 @@ pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
 /// `wb` gives ever slower, eventually stabilising designs for a stable plant; the stability
 /// phase on measured data retreats along them.
 pub fn heuristic_gains(problem: &Problem, wb: f64) -> [f64; 4] {
+    heuristic_gains_with(problem, wb, 4.0)
+}
+
+/// [`heuristic_gains`] with the rate loop `ratio` times faster than the outer loop.
+pub fn heuristic_gains_with(problem: &Problem, wb: f64, ratio: f64) -> [f64; 4] {
     let kr = 1.5 * wb;
-    let wi = 4.0 * kr;
+    let wi = ratio * kr;
     let g = problem.plant.rate_response(wi).norm().max(1e-300);
     let kq = 0.7 / g;
     match problem.law.arch {

@@ -94,6 +94,9 @@ pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: 
     ];
     let steps: Vec<(String, &StepResponse)> =
         computed.iter().filter_map(|c| c.step.as_ref().map(|s| (c.label.clone(), s))).collect();
+    if steps.len() < computed.len() {
+        eprintln!("note: step.svg leaves out measured-data designs (a frequency response has no time response)");
+    }
     if !steps.is_empty() {
         figures.push(("step.svg", time::step(&steps)));
     }

@@ -4,6 +4,7 @@ use crate::cli::ReportFormat;
 use crate::fmt::num;
 use attune::metrics::PoleInfo;
 use attune::spec::{Axis, GainsHeader, Requirement};
+use attune::tuning::nyquist::Verdict;
 use attune::tuning::{Analysis, Problem};
 use serde::Serialize;
 use serde_json::{json, Map, Value};
@@ -132,6 +133,28 @@ impl Report<'_> {
                 ));
             }
         }
+        // A measured-data design whose loop gain at an end of the data comes within a factor
+        // of two of what the Nyquist test needs is shaped by the data range, not only by the
+        // requirement.
+        if let (true, Some((l1, ln))) = (a.stable, problem.measured_loop_ends(&a.gains.values)) {
+            let om = problem.grid();
+            if ln > 0.25 {
+                w.push(format!(
+                    "the loop gain |L_u| is {:.3} at the last measured point ({} rad/s), near the 0.5 the Nyquist test allows: \
+                     the data range may be limiting this design; measure to higher frequency",
+                    ln,
+                    num(om[om.len() - 1], 4)
+                ));
+            }
+            if l1 < 4.0 {
+                w.push(format!(
+                    "the loop gain |L_u| is {:.3} at the first measured point ({} rad/s), near the 2 the Nyquist test needs: \
+                     the data range may be limiting this design; measure to lower frequency",
+                    l1,
+                    num(om[0], 4)
+                ));
+            }
+        }
         w
     }
 
@@ -184,6 +207,13 @@ impl Report<'_> {
         });
         if let Some(e) = &self.extra {
             v[e.json_key] = e.json.clone();
+        }
+        if let (Some(verdict), true) = (self.problem.measured_verdict(&a.gains.values), v["measured"].is_object()) {
+            v["measured"]["nyquist"] = json!(match verdict {
+                Verdict::Stable => "stable".to_string(),
+                Verdict::Unstable => "unstable".to_string(),
+                Verdict::Unverified(why) => format!("not verified: {why}"),
+            });
         }
         v
     }
@@ -244,18 +274,12 @@ impl Report<'_> {
             Some(w) => format!("at {} rad/s", num(w, 4)),
             None => "as ω → ∞".to_string(),
         };
-        s += &format!(
-            "J_S        {:<10} (exact delay {}), peak {}\n",
-            num(a.js, 6),
-            num(a.js_exact, 6),
-            peak(a.js_peak_rad_s)
-        );
-        s += &format!(
-            "J_R        {:<10} (exact delay {}), peak {}\n",
-            num(a.jr, 6),
-            num(a.jr_exact, 6),
-            peak(a.jr_peak_rad_s)
-        );
+        let measured = self.problem.is_measured();
+        for (name, v, e, w) in [("J_S", a.js, a.js_exact, a.js_peak_rad_s), ("J_R", a.jr, a.jr_exact, a.jr_peak_rad_s)]
+        {
+            let how = if measured { "on the data grid".to_string() } else { format!("exact delay {}", num(e, 6)) };
+            s += &format!("{name}        {:<10} ({how}), peak {}\n", num(v, 6), peak(w));
+        }
         let bw = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{} rad/s", num(v, 4)));
         let asked = match self.requirement.sensitivity {
             attune::spec::SensitivitySpec::Bounds { drb, .. } => format!(" (requested {} rad/s)", num(drb, 4)),
@@ -279,7 +303,14 @@ impl Report<'_> {
             s += &format!("poles      {}\n", poles_text(&a.poles));
         }
         let status = if !a.stable {
-            "UNSTABLE".to_string()
+            match self.problem.measured_verdict(&a.gains.values) {
+                Some(Verdict::Unverified(why)) => format!("NOT VERIFIED by the data (treated as unstable): {why}"),
+                Some(_) => format!(
+                    "UNSTABLE (Nyquist criterion on the data, {} unstable plant poles declared)",
+                    self.problem.plant.frd().map_or(0, |f| f.1)
+                ),
+                None => "UNSTABLE".to_string(),
+            }
         } else if a.jr > 1.0 + 1e-6 {
             format!("J_R = {} > 1: control-moderation constraint violated", num(a.jr, 6))
         } else if a.js <= 1.0 {

@@ -295,7 +295,10 @@ pub fn tune(args: &TuneArgs, arch: Arch) -> Result<Exit> {
     if let Some(dir) = &args.plot.plot {
         plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args)?;
     }
-    Ok(exit_of(res.feasible, res.met))
+    // Infeasible when any member, of the synthesis family or of the re-check, violates J_R or
+    // stability (as `tune analyze --robust` decides).
+    let feasible = res.feasible && res.check.all_stable && res.check.worst_jr <= 1.0 + 1e-6;
+    Ok(exit_of(feasible, res.met))
 }
 
 /// Figures of the nominal member and of the members that set the worst cases.

@@ -42,6 +42,8 @@ pub struct FrdInfo {
     pub points: usize,
     pub dropped: usize,
     pub min_coherence: f64,
+    /// Whether the CSV has a coherence column.
+    pub has_coherence: bool,
     pub range: (f64, f64),
 }
 
@@ -61,13 +63,17 @@ impl FrdInfo {
 
     /// The caveat every result on measured data carries.
     pub fn note(&self) -> String {
+        let gate = if self.has_coherence {
+            format!("coherence >= {}", self.min_coherence)
+        } else {
+            "no coherence column: none dropped".to_string()
+        };
         format!(
-            "measured data {}: {} of {} points kept (coherence >= {}), {} to {} rad/s; \
+            "measured data {}: {} of {} points kept ({gate}), {} to {} rad/s; \
              J_S, J_R and stability hold on the measured grid only",
             self.file.display(),
             self.points - self.dropped,
             self.points,
-            self.min_coherence,
             attune::fmt_num(self.range.0, 4),
             attune::fmt_num(self.range.1, 4)
         )
@@ -96,6 +102,7 @@ pub fn plant_of(model: Model, path: &Path) -> Result<Loaded> {
                 points: d.points,
                 dropped: d.dropped,
                 min_coherence: r.min_coherence,
+                has_coherence: d.has_coherence,
                 range: (om[0], om[om.len() - 1]),
             };
             let plant = AxisPlant::measured(d.frd, r.unstable_poles);
