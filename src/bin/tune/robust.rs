@@ -312,7 +312,9 @@ fn plot_members(
     args: &TuneArgs,
 ) -> Result<()> {
     let fam = family(lf, problem);
-    let specs = fam.synthesis_members();
+    // Members the re-check added come from the dense sample.
+    let mut specs = fam.synthesis_members();
+    specs.extend(fam.check_members());
     let mut picked: Vec<usize> = vec![0];
     for (i, m) in members.iter().enumerate() {
         if (m.active_js || m.active_jr) && !picked.contains(&i) {
