@@ -78,6 +78,25 @@ fn fixing_kd_gives_c_l_d0() {
     assert!(v["js"].as_f64().unwrap() <= 0.9997 + 1e-9);
 }
 
+/// Without integral action the controller's integrator is not realised at all: an
+/// unobservable pole at s = 0 would otherwise read as a pole on the imaginary axis (J = ∞).
+/// The design agrees with the same tuning done on the sampled response (J_S 0.900), which has
+/// no realisation.
+#[test]
+fn fixing_ki_to_zero_is_a_proper_design() {
+    for (arch, req, want) in [("cascade", "hbw", 0.9003), ("pi", "lbw", 1.005)] {
+        let out = tune()
+            .args(["--arch", arch, "--req", req, "--fix", "ki=0", "--format", "json", "data/pitch.toml"])
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["gains"]["ki"], 0.0);
+        assert_eq!(v["stable"], true, "{v}");
+        assert!(v["js"].as_f64().unwrap() < want, "{arch}: {v}");
+        assert!(v["poles"].as_array().unwrap().iter().all(|p| p["re"].as_f64().unwrap() < -1e-3), "{}", v["poles"]);
+    }
+}
+
 #[test]
 fn infeasible_requirement_exits_3() {
     // An unstable rate loop must be stabilised with K_P ~ 1; with K̃_R held above 5 that

@@ -34,9 +34,27 @@ pub fn row(s: C64, g: &[f64; 4], n: Option<f64>) -> ControllerRow {
 }
 
 /// Realisation with the integrator state `e_I` (eq 30: `ė_I = K̃_R θ_e + ω − ω_d`) and, for a
-/// finite `N`, the derivative filter state.
+/// finite `N`, the derivative filter state. With `K_I = 0` (`--fix ki=0`) the integrator is
+/// left out: it would be an unobservable pole at `s = 0`, which the H∞ norm of the closed loop
+/// would count as a pole on the imaginary axis.
 pub fn state_space(g: &[f64; 4], n: Option<f64>) -> StateSpace {
     let [kp, ki, kd, kr] = *g;
+    if ki == 0.0 {
+        return match n {
+            None => StateSpace::from_parts(
+                DMatrix::zeros(0, 0),
+                DMatrix::zeros(0, 3),
+                DMatrix::zeros(1, 0),
+                DMatrix::from_row_slice(1, 3, &[-kp * kr, -kp, -kd]),
+            ),
+            Some(n) => StateSpace::from_parts(
+                DMatrix::from_element(1, 1, -n),
+                DMatrix::from_row_slice(1, 3, &[0.0, 1.0, 0.0]),
+                DMatrix::from_element(1, 1, kd * n * n),
+                DMatrix::from_row_slice(1, 3, &[-kp * kr, -kp - kd * n, 0.0]),
+            ),
+        };
+    }
     match n {
         None => StateSpace::from_parts(
             DMatrix::from_element(1, 1, 0.0),

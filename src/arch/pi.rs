@@ -23,9 +23,18 @@ pub fn row(s: C64, g: &[f64; 4]) -> ControllerRow {
 }
 
 /// Realisation with the integrator `e_I` of eq 45: `ė_I = K̃_R θ_e + K_ωI e_ω`,
-/// `u = −K̃_R θ_e − K_ω e_ω − K_I e_I` (eq 44).
+/// `u = −K̃_R θ_e − K_ω e_ω − K_I e_I` (eq 44). With `K_I = 0` the integrator is left out (it
+/// would be an unobservable pole at `s = 0`).
 pub fn state_space(g: &[f64; 4]) -> StateSpace {
     let [kr, kw, ki, kwi] = *g;
+    if ki == 0.0 {
+        return StateSpace::from_parts(
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 3),
+            DMatrix::zeros(1, 0),
+            DMatrix::from_row_slice(1, 3, &[-kr, -kw, 0.0]),
+        );
+    }
     StateSpace::from_parts(
         DMatrix::from_element(1, 1, 0.0),
         DMatrix::from_row_slice(1, 3, &[kr, kwi, 0.0]),
