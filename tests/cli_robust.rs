@@ -128,6 +128,8 @@ fn bad_uncertainty_is_a_one_line_error_with_exit_2() {
         ("[uncertainty]\ngain = [1.2, 0.8]\n", "uncertainty.gain"),
         ("[uncertainty]\ngain = [-0.2, 0.8]\n", "uncertainty.gain"),
         ("[uncertainty]\ndelay = [-0.001, 0.01]\n", "uncertainty.delay"),
+        ("[uncertainty]\ngain = [0.8, 1e300]\n", "uncertainty.gain"),
+        ("[uncertainty]\ndelay = [0.001, 100.0]\n", "uncertainty.delay"),
         ("[uncertainty]\ngain = [0.8, 1.2]\nsamples = 30\n", "uncertainty.samples"),
         ("[uncertainty]\ngian = [0.8, 1.2]\n", "unknown field `gian`"),
         ("[uncertainty]\nmodels = [\"missing.toml\"]\n", "missing.toml"),

@@ -224,6 +224,12 @@ fn range(key: &str, v: Option<Vec<f64>>, positive_lo: bool) -> Result<Option<(f6
     if !positive_lo && lo < 0.0 {
         return Err(SpecError::new(key, format!("lo = {lo} s is negative; a delay must be >= 0")));
     }
+    if positive_lo && (!(1e-3..=1e3).contains(&lo) || !(1e-3..=1e3).contains(&hi)) {
+        return Err(SpecError::new(key, format!("[{lo}, {hi}]: a relative gain range must lie within [0.001, 1000]")));
+    }
+    if !positive_lo && hi > 10.0 {
+        return Err(SpecError::new(key, format!("hi = {hi} s: a delay range must stay below 10 s")));
+    }
     Ok(Some((lo, hi)))
 }
 
