@@ -139,22 +139,8 @@ pub fn metrics(plant: &AxisPlant, law: &ControlLaw, gains: &[f64; 4], lo: f64, h
         }
     }
     // Margins of L, with the phase unwrapped from the lowest frequency.
-    let mut phase = Vec::with_capacity(grid.len());
-    let mut prev = pts[0].open.arg();
-    let mut acc = prev;
-    for p in &pts {
-        let a = p.open.arg();
-        let mut d = a - prev;
-        while d > std::f64::consts::PI {
-            d -= 2.0 * std::f64::consts::PI;
-        }
-        while d < -std::f64::consts::PI {
-            d += 2.0 * std::f64::consts::PI;
-        }
-        acc += d;
-        prev = a;
-        phase.push(acc.to_degrees());
-    }
+    let phase: Vec<f64> =
+        crate::lti::frd::unwrapped_phase(pts.iter().map(|p| &p.open)).into_iter().map(f64::to_degrees).collect();
     let mut pm: Option<(f64, f64)> = None;
     let mut gm: Option<(f64, f64)> = None;
     for k in 0..grid.len() - 1 {

@@ -170,7 +170,7 @@ pub fn cases(
 }
 
 /// One row of the results table (CSV or JSON Lines). Empty (`null`) where not applicable.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Case index.
     pub case: usize,
@@ -289,29 +289,8 @@ pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
         wr_k: r.wr.k,
         wr_p: r.wr.p,
         wr_z: r.wr.z,
-        kp: None,
-        ki: None,
-        kd: None,
-        kr: None,
-        kw: None,
-        kwi: None,
-        js: None,
-        jr: None,
-        js_exact: None,
-        jr_exact: None,
-        drb_rad_s: None,
-        omega_t_rad_s: None,
-        drp_db: None,
-        gain_margin_db: None,
-        phase_margin_deg: None,
-        met: false,
-        feasible: false,
-        iterations: 0,
-        evaluations: 0,
-        termination: String::new(),
-        seconds: 0.0,
         status: "error".into(),
-        message: String::new(),
+        ..Row::default()
     };
     let law = match crate::arch::ControlLaw::new(case.arch).with_deriv_filter(if case.arch == Arch::Cascade {
         opts.deriv_filter

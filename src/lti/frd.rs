@@ -43,11 +43,7 @@ impl Frd {
             }
         }
         let log_mag: Vec<f64> = resp.iter().map(|g| g.norm().ln()).collect();
-        let mut phase = Vec::with_capacity(resp.len());
-        for (k, g) in resp.iter().enumerate() {
-            let p = g.arg();
-            phase.push(if k == 0 { p } else { unwrap_near(p, phase[k - 1]) });
-        }
+        let phase = unwrapped_phase(&resp);
         Ok(Frd { omega, resp, log_mag, phase })
     }
 
@@ -98,6 +94,16 @@ impl Frd {
 pub fn unwrap_near(p: f64, reference: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
     p + two_pi * ((reference - p) / two_pi).round()
+}
+
+/// The phases (rad) of `vals`, unwrapped along the sequence: each within π of the previous.
+pub fn unwrapped_phase<'a>(vals: impl IntoIterator<Item = &'a C64>) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for z in vals {
+        let p = z.arg();
+        out.push(out.last().map_or(p, |&prev| unwrap_near(p, prev)));
+    }
+    out
 }
 
 #[cfg(test)]

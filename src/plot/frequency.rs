@@ -85,24 +85,9 @@ pub fn sensitivity(ds: &[Design], ws: Option<&Weight>) -> Figure {
     }
 }
 
+/// Unwrapped phase in degrees.
 fn unwrapped_phase(vals: &[crate::linalg::C64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(vals.len());
-    let mut prev = vals.first().map_or(0.0, |z| z.arg());
-    let mut acc = prev;
-    for z in vals {
-        let a = z.arg();
-        let mut d = a - prev;
-        while d > std::f64::consts::PI {
-            d -= 2.0 * std::f64::consts::PI;
-        }
-        while d < -std::f64::consts::PI {
-            d += 2.0 * std::f64::consts::PI;
-        }
-        acc += d;
-        prev = a;
-        out.push(acc.to_degrees());
-    }
-    out
+    crate::lti::frd::unwrapped_phase(vals).into_iter().map(f64::to_degrees).collect()
 }
 
 /// |T(jω)| and its phase, marking ω_T (paper Fig 9).
@@ -199,7 +184,7 @@ pub fn loop_gain(ds: &[Design]) -> Figure {
         let phase = unwrapped_phase(&d.curves.open);
         ph.curves.push(Curve {
             label: String::new(),
-            points: d.curves.omega.iter().copied().zip(phase).collect(),
+            points: d.curves.omega.iter().copied().zip(phase.iter().copied()).collect(),
             dashed: false,
             color: i,
             markers: false,
@@ -208,12 +193,10 @@ pub fn loop_gain(ds: &[Design]) -> Figure {
             mag.points.push(Point { at: (w, -g), label: String::new(), color: i });
             mag.vlines.push(VLine { x: w, label: String::new(), color: i });
         }
-        if let (Some(pm), Some(w)) = (m.phase_margin_deg, m.phase_margin_rad_s) {
+        if let Some(w) = m.phase_margin_rad_s {
             // The phase at the gain crossover is PM − 180° (mod 360°); draw it on the unwrapped curve.
             let k = d.curves.omega.partition_point(|&x| x < w).min(d.curves.omega.len() - 1);
-            let y = unwrapped_phase(&d.curves.open)[k];
-            ph.points.push(Point { at: (w, y), label: String::new(), color: i });
-            let _ = pm;
+            ph.points.push(Point { at: (w, phase[k]), label: String::new(), color: i });
         }
     }
     mag.hlines.push((0.0, "0 dB".into()));

@@ -19,6 +19,6 @@ pub use param::Param;
 pub use plant::{AngleResponse, AxisPlant, DelayModel};
 pub use problem::{Channel, ChannelNorm, Norms, Peak, Problem, DEFAULT_PADE};
 pub use tune::{
-    analyze, heuristic_gains, heuristic_gains_with, multistart, nominal_gains, requested_bandwidth, tune, Analysis,
-    MultiStart, StartSummary, TuneOptions, TuneResult,
+    analyze, heuristic_gains, multistart, nominal_gains, requested_bandwidth, tune, Analysis, MultiStart, StartSummary,
+    TuneOptions, TuneResult,
 };

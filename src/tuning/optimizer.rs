@@ -272,7 +272,7 @@ impl Runner<'_> {
     }
 
     /// The stability phase for measured plants, which have no spectral abscissa: finds a
-    /// stabilising anchor among heuristic designs ([`super::tune::heuristic_gains_with`]) —
+    /// stabilising anchor among heuristic designs ([`super::tune::heuristic_gains`]) —
     /// the requested bandwidth scaled by `√2^k`, slower first and then faster, `k` up to 12 (an
     /// unstable plant needs enough bandwidth, a long delay needs little), each with the rate
     /// loop 4, 2.5, 1.6 and 6 times faster than the outer loop, and with the integral gain
@@ -297,7 +297,7 @@ impl Runner<'_> {
         'search: for k in scales.filter(|k| k.abs() <= 12) {
             for ratio in [4.0, 2.5, 1.6, 6.0] {
                 for (fi, fd) in [(1.0, 1.0), (0.25, 1.0), (1.0, 8.0), (0.25, 8.0)] {
-                    let mut g = super::tune::heuristic_gains_with(problem, wb * 2f64.powf(0.5 * k as f64), ratio);
+                    let mut g = super::tune::heuristic_gains(problem, wb * 2f64.powf(0.5 * k as f64), ratio);
                     g[i_int] *= fi;
                     g[i_der] *= fd;
                     // x_of keeps the free gains (fixed ones stay fixed) and clamps them into the bounds.

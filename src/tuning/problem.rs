@@ -214,10 +214,7 @@ impl Problem {
     }
 
     fn measured_norms(&self, gains: &[f64; 4]) -> Norms {
-        let (_, unstable_poles) = self.plant.frd().expect("measured");
-        let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();
-        let stable = super::nyquist::stable(&self.law, gains, &self.grid, &deltas, unstable_poles);
-        if !stable {
+        if self.measured_verdict(gains) != Some(super::nyquist::Verdict::Stable) {
             let u = ChannelNorm::UNSTABLE;
             return Norms { js: u, jr: u, stable: false, poles: Vec::new() };
         }

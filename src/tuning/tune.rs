@@ -123,18 +123,12 @@ pub fn requested_bandwidth(problem: &Problem) -> f64 {
 /// A heuristic first design: outer bandwidth near the requested ω_DRB, rate loop four times
 /// faster, integral actions an octave below their loops.
 pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
-    heuristic_gains(problem, requested_bandwidth(problem))
+    heuristic_gains(problem, requested_bandwidth(problem), 4.0)
 }
 
-/// The heuristic design of [`nominal_gains`] for an outer bandwidth `wb` (rad/s). Lowering
-/// `wb` gives ever slower, eventually stabilising designs for a stable plant; the stability
-/// phase on measured data retreats along them.
-pub fn heuristic_gains(problem: &Problem, wb: f64) -> [f64; 4] {
-    heuristic_gains_with(problem, wb, 4.0)
-}
-
-/// [`heuristic_gains`] with the rate loop `ratio` times faster than the outer loop.
-pub fn heuristic_gains_with(problem: &Problem, wb: f64, ratio: f64) -> [f64; 4] {
+/// The heuristic design of [`nominal_gains`] for an outer bandwidth `wb` (rad/s) and a rate
+/// loop `ratio` times faster; the stability phase on measured data searches over both.
+pub fn heuristic_gains(problem: &Problem, wb: f64, ratio: f64) -> [f64; 4] {
     let kr = 1.5 * wb;
     let wi = ratio * kr;
     let g = problem.plant.rate_response(wi).norm().max(1e-300);

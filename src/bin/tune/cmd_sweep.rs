@@ -152,7 +152,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
     let total = all.iter().filter(|c| c.index % shard_n == shard_i).count();
     if write_header && fmt == SweepFormat::Csv {
         // The header alone: serialise a dummy row with headers and keep the first line.
-        let text = String::from_utf8(csv_line(&placeholder_row(), true)?).expect("utf-8");
+        let text = String::from_utf8(csv_line(&Row::default(), true)?).expect("utf-8");
         let header = text.lines().next().unwrap_or("").to_string() + "\n";
         file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
         file.sync_data().ok();
@@ -252,47 +252,4 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         eprintln!("wrote drb.svg and js.svg to {}", dir.display());
     }
     Ok(Exit::Ok)
-}
-
-fn placeholder_row() -> Row {
-    Row {
-        case: 0,
-        key: String::new(),
-        arch: String::new(),
-        fix: String::new(),
-        requirement: String::new(),
-        drb: None,
-        hf_db: None,
-        lf_db: None,
-        requested_drb_rad_s: 0.0,
-        ws_k: 0.0,
-        ws_p: 0.0,
-        ws_z: 0.0,
-        wr_k: 0.0,
-        wr_p: 0.0,
-        wr_z: 0.0,
-        kp: None,
-        ki: None,
-        kd: None,
-        kr: None,
-        kw: None,
-        kwi: None,
-        js: None,
-        jr: None,
-        js_exact: None,
-        jr_exact: None,
-        drb_rad_s: None,
-        omega_t_rad_s: None,
-        drp_db: None,
-        gain_margin_db: None,
-        phase_margin_deg: None,
-        met: false,
-        feasible: false,
-        iterations: 0,
-        evaluations: 0,
-        termination: String::new(),
-        seconds: 0.0,
-        status: String::new(),
-        message: String::new(),
-    }
 }
