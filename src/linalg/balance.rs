@@ -1,4 +1,8 @@
 //! Diagonal similarity scaling ("balancing") of a square matrix.
+//!
+//! Hand-written because neither nalgebra nor faer exposes balancing, and without it the
+//! eigenvalues of the badly scaled closed loops (gains of 1e-3 next to 1e2) lose digits the H∞
+//! stability test needs.
 
 use nalgebra::DMatrix;
 

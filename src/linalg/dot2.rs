@@ -1,5 +1,8 @@
 //! Compensated dot products (Ogita, Rump & Oishi 2005, "Dot2"): the result is as accurate as if
 //! computed in twice the working precision, then rounded.
+//!
+//! No crate provides a compensated dot product for `f64` slices; it serves the refined
+//! frequency-response evaluations of the H∞ certificate.
 
 /// `a·b = p + e` exactly.
 #[inline]

@@ -1,4 +1,7 @@
 //! Eigenvalues of a general real matrix: balance, reduce to Hessenberg form, QR-iterate.
+//!
+//! Kept instead of nalgebra's `eigenvalues` (no iteration cap: it can loop forever on some
+//! inputs) and faer's (3-4 times slower at the sizes here, `benches/kernels.rs`).
 
 use super::balance::{apply_scaling, balance_scaling};
 use super::hessenberg::Hessenberg;

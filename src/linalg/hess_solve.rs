@@ -1,4 +1,7 @@
 //! Complex shifted solves with an upper Hessenberg matrix.
+//!
+//! No crate solves `(sI − H)x = b` in `O(n²)` by exploiting the Hessenberg form; a general
+//! complex LU per frequency would cost `O(n³)` and dominate every frequency grid.
 
 use super::C64;
 use nalgebra::DMatrix;

@@ -1,4 +1,7 @@
 //! Householder reduction to upper Hessenberg form.
+//!
+//! Kept instead of nalgebra's `Hessenberg` (twice as fast) because it keeps the H∞ norm's
+//! seeded double-double check at 6.9e-10 where nalgebra's gives 2.0e-8 (see `linalg/mod.rs`).
 
 use nalgebra::DMatrix;
 

@@ -1,4 +1,8 @@
 //! Local maximisation of a gain curve `f(ω)` in `u = ln ω` (bracketing, then Brent's method).
+//!
+//! Hand-written because argmin's `BrentOpt` needs a `CostFunction` type and an `Executor` per
+//! call and a bracket the caller does not have, on a hot path run thousands of times per tune;
+//! this one brackets first and works on a closure.
 
 /// Refines a local maximum of `f` near `omega0 > 0`.
 ///

@@ -97,13 +97,26 @@ pub struct Problem {
     pub pade: usize,
     /// The disk margin the design must keep (`[margins] disk_alpha_min`), if any.
     pub disk_alpha_min: Option<f64>,
-    /// The Padé angle channel (`None` for measured data).
-    angle: Option<StateSpace>,
+    /// How norms and stability are decided: chosen once, from the plant, in [`Problem::new`].
+    evaluation: Evaluation,
     resp: AngleResponse,
     grid: Vec<f64>,
     /// Per grid point, the gain-independent factors of the loops.
     grid_pts: Vec<GridPoint>,
     hinf: HinfOptions,
+}
+
+/// How a problem's norms and stability are decided. Every method that differs between a model
+/// and measured data matches on this once.
+#[derive(Clone, Debug)]
+enum Evaluation {
+    /// A rational loop: the angle channel realised with the Padé delay; norms certified by the
+    /// Hamiltonian method, stability from the closed-loop poles, peaks refined between grid
+    /// points.
+    Certified { angle: StateSpace },
+    /// A measured response: norms are maxima over the data's points (nothing is known between
+    /// them), stability is the Nyquist criterion with the stated number of unstable plant poles.
+    Measured { unstable_poles: usize },
 }
 
 /// Gain-independent quantities at one grid frequency.
@@ -135,7 +148,10 @@ impl Problem {
                     .into(),
             ));
         }
-        let angle = if plant.is_measured() { None } else { Some(plant.angle_ss(Some(pade))?) };
+        let evaluation = match plant.frd() {
+            Some((_, unstable_poles)) => Evaluation::Measured { unstable_poles },
+            None => Evaluation::Certified { angle: plant.angle_ss(Some(pade))? },
+        };
         let mut resp = plant.angle_response(DelayModel::Pade(pade))?;
         let grid = match plant.frd() {
             Some((frd, _)) => frd.omega().to_vec(),
@@ -163,7 +179,7 @@ impl Problem {
             wr,
             pade,
             disk_alpha_min: None,
-            angle,
+            evaluation,
             resp,
             grid,
             grid_pts,
@@ -195,15 +211,49 @@ impl Problem {
 
     /// True when the plant is measured data (norms on its grid only, no state space).
     pub fn is_measured(&self) -> bool {
-        self.angle.is_none()
+        matches!(self.evaluation, Evaluation::Measured { .. })
+    }
+
+    /// The range (rad/s) the metrics (bandwidths, margins) are searched on: the data's for a
+    /// measured plant, a decade beyond the grid either side for a model.
+    pub fn metric_range(&self) -> (f64, f64) {
+        let (lo, hi) = (self.grid[0], self.grid[self.grid.len() - 1]);
+        match self.evaluation {
+            Evaluation::Measured { .. } => (lo, hi),
+            Evaluation::Certified { .. } => (lo / 10.0, hi * 10.0),
+        }
+    }
+
+    /// The closed loop's poles (Padé delay); empty for measured data, which have none.
+    pub fn loop_poles(&self, gains: &[f64; 4]) -> Result<Vec<C64>> {
+        match self.evaluation {
+            Evaluation::Measured { .. } => Ok(Vec::new()),
+            Evaluation::Certified { .. } => self.closed_loop(gains)?.poles(),
+        }
+    }
+
+    /// The frequency of the local peak of `|W X(jω)|` near `omega`, located to `tol` in `ln ω`
+    /// (a measured response is known on its grid only: its peaks stay on their points, and so
+    /// does a peak at the top of the grid or beyond).
+    pub fn relocate_peak(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64, tol: f64) -> f64 {
+        let top = self.grid[self.grid.len() - 1];
+        match self.evaluation {
+            Evaluation::Measured { .. } => omega,
+            Evaluation::Certified { .. } if omega >= top => omega,
+            Evaluation::Certified { .. } => {
+                refine_peak_tol(|w| self.peak_value(resp, ch, gains, w), omega, 1e-3, tol).0
+            }
+        }
     }
 
     /// The closed loop (inputs `[d, θ_d, ω_d]`, outputs `[θ + d, u, θ]`) with the Padé delay.
     /// An error for measured data.
     pub fn closed_loop(&self, gains: &[f64; 4]) -> Result<StateSpace> {
-        match &self.angle {
-            Some(a) => closed_loop(a, &self.law, gains),
-            None => Err(Error::InvalidArgument("measured data have no closed-loop state-space model".into())),
+        match &self.evaluation {
+            Evaluation::Certified { angle } => closed_loop(angle, &self.law, gains),
+            Evaluation::Measured { .. } => {
+                Err(Error::InvalidArgument("measured data have no closed-loop state-space model".into()))
+            }
         }
     }
 
@@ -218,8 +268,8 @@ impl Problem {
     /// Certified `J_S`, `J_R` (Hamiltonian method), with frequency hints for each; for
     /// measured data, the maxima over the data and the Nyquist criterion.
     pub fn norms(&self, gains: &[f64; 4], hints_s: &[f64], hints_r: &[f64]) -> Result<Norms> {
-        if self.is_measured() {
-            return Ok(self.measured_norms(gains));
+        if let Evaluation::Measured { unstable_poles } = self.evaluation {
+            return Ok(self.measured_norms(gains, unstable_poles));
         }
         let (s, r) = self.weighted_channels(gains)?;
         let mut o = self.hinf.clone();
@@ -248,22 +298,28 @@ impl Problem {
     /// For measured data, the Nyquist verdict on the data with its reason when the data
     /// cannot decide (`None` for a parametric model).
     pub fn measured_verdict(&self, gains: &[f64; 4]) -> Option<super::nyquist::Verdict> {
-        let (_, unstable_poles) = self.plant.frd()?;
+        let Evaluation::Measured { unstable_poles } = self.evaluation else { return None };
+        Some(self.nyquist_verdict(gains, unstable_poles))
+    }
+
+    fn nyquist_verdict(&self, gains: &[f64; 4], unstable_poles: usize) -> super::nyquist::Verdict {
         let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();
-        Some(super::nyquist::verdict(&self.law, gains, &self.grid, &deltas, unstable_poles))
+        super::nyquist::verdict(&self.law, gains, &self.grid, &deltas, unstable_poles)
     }
 
     /// For measured data, the loop gain `|L_u|` at the first and the last point (the Nyquist
     /// test needs them above 2 and below 1/2).
     pub fn measured_loop_ends(&self, gains: &[f64; 4]) -> Option<(f64, f64)> {
-        self.plant.frd()?;
+        if !self.is_measured() {
+            return None;
+        }
         let n = self.grid.len();
         let one = C64::new(1.0, 0.0);
         Some(((self.return_difference(0, gains) - one).norm(), (self.return_difference(n - 1, gains) - one).norm()))
     }
 
-    fn measured_norms(&self, gains: &[f64; 4]) -> Norms {
-        if self.measured_verdict(gains) != Some(super::nyquist::Verdict::Stable) {
+    fn measured_norms(&self, gains: &[f64; 4], unstable_poles: usize) -> Norms {
+        if self.nyquist_verdict(gains, unstable_poles) != super::nyquist::Verdict::Stable {
             let u = ChannelNorm::UNSTABLE;
             return Norms { js: u, jr: u, jd: u, stable: false, poles: Vec::new() };
         }
@@ -347,10 +403,12 @@ impl Problem {
     /// certified peak. (The certified peak frequency is only as accurate as the value needs;
     /// a gradient component that is small beside the others is sensitive to it.)
     pub fn polished_peak(&self, resp: &mut AngleResponse, ch: Channel, gains: &[f64; 4], omega: f64) -> Peak {
-        if self.is_measured() {
-            return self.peak_at(resp, ch, gains, omega);
-        }
-        let (w, _, _) = refine_peak_tol(|w| self.peak_value(resp, ch, gains, w), omega, 1e-3, 1e-7);
+        let w = match self.evaluation {
+            Evaluation::Measured { .. } => omega,
+            Evaluation::Certified { .. } => {
+                refine_peak_tol(|w| self.peak_value(resp, ch, gains, w), omega, 1e-3, 1e-7).0
+            }
+        };
         self.peak_at(resp, ch, gains, w)
     }
 
@@ -392,6 +450,7 @@ impl Problem {
         max: usize,
     ) -> Vec<Peak> {
         let n = self.grid.len();
+        let measured = self.is_measured();
         let vals: Vec<f64> = (0..n).map(|k| self.grid_value(k, gains, ch)).collect();
         let mut out: Vec<Peak> = Vec::new();
         let step = (self.grid[1] / self.grid[0]).ln();
@@ -399,7 +458,7 @@ impl Problem {
             let left = if k == 0 { f64::NEG_INFINITY } else { vals[k - 1] };
             let right = if k + 1 == n { f64::NEG_INFINITY } else { vals[k + 1] };
             if vals[k] >= left && vals[k] > right && vals[k] >= floor {
-                let w = if k == 0 || k + 1 == n || self.is_measured() {
+                let w = if k == 0 || k + 1 == n || measured {
                     self.grid[k]
                 } else {
                     let (w, _, _) = refine_peak_tol(
@@ -415,7 +474,7 @@ impl Problem {
                 out.push(self.peak_at(resp, ch, gains, w));
             }
         }
-        if let Some(c) = certified.filter(|c| c.is_some() || !self.is_measured()) {
+        if let Some(c) = certified.filter(|c| c.is_some() || !measured) {
             let w = c.unwrap_or(self.grid[n - 1] * 1e3);
             let dup = out.iter().any(|p| (p.omega.ln() - w.max(1e-300).ln()).abs() < 1e-3);
             if !dup && w > 0.0 {
@@ -445,7 +504,7 @@ impl Problem {
     /// points) refined at every local maximum. Stability is not part of this value (it is
     /// decided on the rational model).
     pub fn exact_norms(&self, gains: &[f64; 4]) -> Result<(f64, f64)> {
-        if self.is_measured() {
+        if let Evaluation::Measured { .. } = self.evaluation {
             // The data are the exact response; nothing lies between the points.
             return Ok(self.grid_norms(gains));
         }

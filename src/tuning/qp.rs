@@ -7,6 +7,10 @@
 //! time, dropping constraints whose multipliers would turn negative; it ends in a finite number
 //! of steps with the optimum, or proves the constraints infeasible. The SQP iterations of the
 //! tuner solve one such problem (a handful of variables, a few tens of constraints) per step.
+//!
+//! Hand-written because no maintained Rust crate offers a dense active-set QP that returns
+//! exact zero multipliers for inactive constraints: the SQP iteration reads the active peak
+//! set off them (interior-point solvers such as Clarabel return small positive ones).
 
 use nalgebra::{DMatrix, DVector};
 

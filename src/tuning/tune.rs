@@ -223,20 +223,14 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
     let n = problem.norms(&g, &[], &[])?;
     let stable = n.stable;
     let (js_exact, jr_exact) = if stable { problem.exact_norms(&g)? } else { (f64::INFINITY, f64::INFINITY) };
-    let grid = problem.grid();
-    // Measured data: the metrics are searched on the measured range only.
-    let (lo, hi) = if problem.is_measured() {
-        (grid[0], grid[grid.len() - 1])
-    } else {
-        (grid[0] / 10.0, grid[grid.len() - 1] * 10.0)
-    };
+    let (lo, hi) = problem.metric_range();
     let m = metrics(&problem.plant, &problem.law, &g, lo, hi)?;
     let m = if stable { m } else { m.for_unstable_loop() };
     // The disk margin on the exact delay, against the requirement.
     let disk_ok = problem.disk_alpha_min.is_none_or(|a| m.disk_alpha.is_some_and(|d| d >= a * (1.0 - FEAS_TOL)));
     // The loop's own poles (not those of the weighted channel, whose weight poles depend on the
     // requirement).
-    let loop_poles = if problem.is_measured() { Vec::new() } else { problem.closed_loop(&g)?.poles()? };
+    let loop_poles = problem.loop_poles(&g)?;
     let mut poles: Vec<PoleInfo> = loop_poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
     poles.sort_by(|a, b| a.omega_n.partial_cmp(&b.omega_n).unwrap_or(std::cmp::Ordering::Equal));
     let (js, jr) = (n.js.value, n.jr.value);
@@ -340,6 +334,7 @@ pub struct MultiStart {
 /// heuristic design of the first member. The best feasible start wins (ties: lowest index),
 /// else the least infeasible one.
 pub fn multistart(members: &[Problem], opts: &TuneOptions) -> Result<MultiStart> {
+    opts.sqp.validate()?;
     if opts.starts == 0 {
         return Err(Error::InvalidArgument("at least one start is needed".into()));
     }

@@ -233,7 +233,9 @@ impl Runner<'_> {
         let mut g = grad(self, &x);
         for _ in 0..200 {
             if target(fx) {
-                // A little margin makes the first H∞ evaluations well conditioned.
+                // Any negative spectral abscissa ends the phase, without a margin: the certified
+                // norms evaluated next apply their own stability margin (4nε‖A‖) and send a
+                // point that is only marginally stable back here.
                 return Some(x);
             }
             *iterations += 1;

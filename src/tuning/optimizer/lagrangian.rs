@@ -1,7 +1,6 @@
 //! The Lagrangian of the tangent program: its gradient from the tracked peaks, and its
 //! Hessian by forward differences of that gradient.
 
-use crate::norm::refine_peak_tol;
 use crate::tuning::param::Param;
 use crate::tuning::problem::{Channel, Problem};
 use crate::tuning::AngleResponse;
@@ -24,14 +23,7 @@ pub(super) fn lagrangian_gradient(
     let mut g = vec![0.0; m];
     for &(i, ch, omega, lam) in active {
         let (problem, resp) = (&members[i], &mut resp[i]);
-        let top = problem.grid()[problem.grid().len() - 1];
-        // A measured response is known on its grid only: its peaks stay on their points.
-        let w = if omega >= top || problem.is_measured() {
-            omega
-        } else {
-            let (w, _, _) = refine_peak_tol(|w| problem.peak_value(resp, ch, &gains, w), omega, 1e-3, 1e-5);
-            w
-        };
+        let w = problem.relocate_peak(resp, ch, &gains, omega, 1e-5);
         let pk = problem.peak_at(resp, ch, &gains, w);
         let gx = param.chain(&gains, &pk.grad);
         for k in 0..m {

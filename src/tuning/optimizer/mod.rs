@@ -73,7 +73,9 @@ impl Termination {
     }
 }
 
-/// Options of one local run.
+/// Options of one local run (the constants of the SQP iteration; faer's `*Params` style).
+/// The defaults are the values every table in the README was produced with; change them only
+/// to study the optimiser. [`SqpOptions::validate`] is called before any run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SqpOptions {
     /// Iteration cap.
@@ -84,11 +86,85 @@ pub struct SqpOptions {
     pub feas_tol: f64,
     /// Relative decrease over five iterations below which the run has stalled.
     pub stall_tol: f64,
+    /// Initial weight `μ` of the exact penalty `J_S + μ max(0, J_R − 1)`.
+    pub initial_penalty: f64,
+    /// Factor by which `μ` grows when an infeasible run stalls (a penalty escalation).
+    pub escalation_factor: f64,
+    /// Escalations allowed before an infeasible run gives up.
+    pub max_escalations: usize,
+    /// Initial trust radius (in log-gain units, ∞-norm).
+    pub initial_radius: f64,
+    /// Largest trust radius.
+    pub max_radius: f64,
+    /// A radius below which a run with no acceptable step stops.
+    pub min_radius: f64,
+    /// Armijo fraction of the predicted decrease a step must achieve.
+    pub armijo: f64,
+    /// Step halvings tried per iteration.
+    pub max_backtracks: usize,
+    /// Step length (∞-norm of the log-gain step) below which the run stops.
+    pub step_tol: f64,
+    /// Multipliers below this are not kept in the active set.
+    pub multiplier_tol: f64,
 }
 
 impl Default for SqpOptions {
     fn default() -> Self {
-        SqpOptions { max_iter: 80, tol: 1e-9, feas_tol: 1e-7, stall_tol: 1e-4 }
+        SqpOptions {
+            max_iter: 80,
+            tol: 1e-9,
+            feas_tol: 1e-7,
+            stall_tol: 1e-4,
+            initial_penalty: 10.0,
+            escalation_factor: 10.0,
+            max_escalations: 4,
+            initial_radius: 2.0,
+            max_radius: 8.0,
+            min_radius: 1e-9,
+            armijo: 1e-4,
+            max_backtracks: 16,
+            step_tol: 1e-10,
+            multiplier_tol: 1e-10,
+        }
+    }
+}
+
+impl SqpOptions {
+    /// Checks every option: positive, finite, and consistent (`min_radius < initial_radius ≤
+    /// max_radius`, the Armijo fraction in (0, ½), an escalation factor above 1).
+    pub fn validate(&self) -> crate::error::Result<()> {
+        let bad = |what: &str| Err(crate::error::Error::InvalidArgument(format!("SQP option {what}")));
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if self.max_iter == 0 || self.max_iter > 100_000 {
+            return bad("max_iter must be in 1..=100000");
+        }
+        if self.max_backtracks == 0 || self.max_backtracks > 60 {
+            return bad("max_backtracks must be in 1..=60");
+        }
+        for (name, v) in [
+            ("tol", self.tol),
+            ("feas_tol", self.feas_tol),
+            ("stall_tol", self.stall_tol),
+            ("initial_penalty", self.initial_penalty),
+            ("step_tol", self.step_tol),
+            ("multiplier_tol", self.multiplier_tol),
+        ] {
+            if !pos(v) {
+                return bad(&format!("{name} = {v} must be finite and > 0"));
+            }
+        }
+        if !(self.escalation_factor.is_finite() && self.escalation_factor > 1.0) {
+            return bad("escalation_factor must be finite and > 1");
+        }
+        if !(pos(self.min_radius) && self.min_radius < self.initial_radius && self.initial_radius <= self.max_radius)
+            || !self.max_radius.is_finite()
+        {
+            return bad("radii must satisfy 0 < min_radius < initial_radius <= max_radius < inf");
+        }
+        if !(self.armijo > 0.0 && self.armijo < 0.5) {
+            return bad("armijo must be in (0, 0.5)");
+        }
+        Ok(())
     }
 }
 
@@ -136,4 +212,26 @@ pub struct TraceRow {
     pub alpha: f64,
     /// Penalty parameter.
     pub mu: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SqpOptions;
+
+    #[test]
+    fn default_options_validate_and_bad_ones_are_refused() {
+        SqpOptions::default().validate().unwrap();
+        let bad = [
+            SqpOptions { max_iter: 0, ..SqpOptions::default() },
+            SqpOptions { tol: f64::NAN, ..SqpOptions::default() },
+            SqpOptions { escalation_factor: 1.0, ..SqpOptions::default() },
+            SqpOptions { initial_radius: 9.0, ..SqpOptions::default() },
+            SqpOptions { min_radius: 0.0, ..SqpOptions::default() },
+            SqpOptions { armijo: 0.5, ..SqpOptions::default() },
+            SqpOptions { max_backtracks: 0, ..SqpOptions::default() },
+        ];
+        for o in bad {
+            assert!(o.validate().is_err(), "{o:?}");
+        }
+    }
 }

@@ -68,8 +68,8 @@ impl<'a> LocalRun<'a> {
             pt,
             b: DMatrix::<f64>::identity(m, m),
             active: Vec::new(),
-            mu: 10.0,
-            radius: 2.0,
+            mu: opts.initial_penalty,
+            radius: opts.initial_radius,
             history: Vec::new(),
             budget: opts.max_iter,
             escalations: 0,
@@ -181,19 +181,14 @@ impl<'a> LocalRun<'a> {
         let feasible = self.pt.jr <= 1.0 + opts.feas_tol;
         self.history.push(phi0);
         let stalled = self.history.len() > 5 && self.history[self.history.len() - 6] - phi0 <= opts.stall_tol * phi0;
-        let stuck = pred <= opts.tol * phi0.max(1.0) || dnorm < 1e-10 || stalled;
-        if !feasible && stuck && self.escalations < 4 {
-            self.escalations += 1;
-            self.mu *= 10.0;
-            self.radius = self.radius.max(1.0);
-            self.history.clear();
-            self.budget = self.sqp_iterations + opts.max_iter / 2;
+        let stuck = pred <= opts.tol * phi0.max(1.0) || dnorm < opts.step_tol || stalled;
+        if !feasible && stuck && self.escalate(self.radius.max(1.0)) {
             return;
         }
         if feasible && pred <= opts.tol * phi0.max(1.0) {
             return self.stop(Termination::Converged);
         }
-        if dnorm < 1e-10 {
+        if dnorm < opts.step_tol {
             return self.stop(Termination::StepTolerance);
         }
         if feasible && stalled {
@@ -205,9 +200,9 @@ impl<'a> LocalRun<'a> {
         let clamp = |v: Vec<f64>| -> Vec<f64> {
             v.iter().enumerate().map(|(k, &z)| z.clamp(param.lo()[k], param.hi()[k])).collect()
         };
-        for attempt in 0..16 {
+        for attempt in 0..opts.max_backtracks {
             let xt = clamp((0..m).map(|k| self.x[k] + alpha * d[k]).collect());
-            let target = phi0 - 1e-4 * alpha * pred.max(0.0);
+            let target = phi0 - opts.armijo * alpha * pred.max(0.0);
             // The grid maxima bound the norms from below, so a trial they already reject is
             // rejected without certified norms (unless it is the full step, whose peaks the
             // second-order correction needs).
@@ -257,7 +252,7 @@ impl<'a> LocalRun<'a> {
                     let xs = clamp((0..m).map(|k| self.x[k] + soc.x[k]).collect());
                     let mut t2 = self.rn.evaluate_norms(&xs, Some(&self.pt));
                     let f2 = phi(t2.js, t2.jr, self.mu);
-                    if f2.is_finite() && f2 <= phi0 - 1e-4 * pred.max(0.0) {
+                    if f2.is_finite() && f2 <= phi0 - opts.armijo * pred.max(0.0) {
                         self.rn.add_peaks(&mut t2);
                         accepted = Some(t2);
                         break;
@@ -277,13 +272,8 @@ impl<'a> LocalRun<'a> {
         });
         let Some(next) = accepted else {
             self.radius = 0.25 * dnorm;
-            if self.radius < 1e-9 {
-                if self.pt.jr > 1.0 + opts.feas_tol && self.escalations < 4 {
-                    self.escalations += 1;
-                    self.mu *= 10.0;
-                    self.radius = 1.0;
-                    self.history.clear();
-                    self.budget = self.sqp_iterations + opts.max_iter / 2;
+            if self.radius < opts.min_radius {
+                if self.pt.jr > 1.0 + opts.feas_tol && self.escalate(1.0) {
                     return;
                 }
                 return self.stop(Termination::NoProgress);
@@ -293,7 +283,7 @@ impl<'a> LocalRun<'a> {
         // --- Trust radius and penalty -----------------------------------------------------
         self.radius = if alpha == 1.0 {
             if dnorm >= 0.9 * self.radius {
-                (2.0 * self.radius).min(8.0)
+                (2.0 * self.radius).min(opts.max_radius)
             } else {
                 self.radius
             }
@@ -307,8 +297,23 @@ impl<'a> LocalRun<'a> {
             // The step traded feasibility for J_S: the penalty is too weak.
             self.mu *= 2.0;
         }
-        self.active = s_mult.iter().chain(&r_mult).copied().filter(|a| a.3 > 1e-10).collect();
+        self.active = s_mult.iter().chain(&r_mult).copied().filter(|a| a.3 > opts.multiplier_tol).collect();
         self.x = next.x.clone();
         self.pt = next;
+    }
+
+    /// A penalty escalation for an infeasible run that has stopped making progress: `μ` grows
+    /// by the escalation factor, the trust radius is set to `radius`, and the run gets half its
+    /// iteration budget again. False when the escalations are used up.
+    fn escalate(&mut self, radius: f64) -> bool {
+        if self.escalations >= self.opts.max_escalations {
+            return false;
+        }
+        self.escalations += 1;
+        self.mu *= self.opts.escalation_factor;
+        self.radius = radius;
+        self.history.clear();
+        self.budget = self.sqp_iterations + self.opts.max_iter / 2;
+        true
     }
 }
