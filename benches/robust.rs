@@ -21,7 +21,7 @@ fn bench_robust(c: &mut Criterion) {
         let r = Requirement::builtin(req).unwrap();
         let family = Family {
             bases: &bases,
-            uncertainty: &unc,
+            ranges: unc.ranges(),
             law: ControlLaw::new(arch),
             ws: r.ws,
             wr: r.wr,

@@ -169,6 +169,18 @@ pub struct Uncertainty {
     pub check_samples: usize,
 }
 
+impl Uncertainty {
+    /// The ranges, as the domain's robust tuning takes them.
+    pub fn ranges(&self) -> crate::tuning::robust::Ranges {
+        crate::tuning::robust::Ranges {
+            gain: self.gain,
+            delay: self.delay,
+            samples: self.samples,
+            check_samples: self.check_samples,
+        }
+    }
+}
+
 /// A parsed and validated model file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {

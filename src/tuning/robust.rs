@@ -17,11 +17,10 @@
 
 use super::problem::Problem;
 use super::tune::FEAS_TOL;
-use super::tune::{analyze, multistart, TuneOptions};
+use super::tune::{analyze, multistart, Outcome, TuneOptions};
 use super::{AxisPlant, Termination};
 use crate::arch::{ControlLaw, Gains};
 use crate::error::{Error, Result};
-use crate::spec::Uncertainty;
 use crate::weights::Weight;
 use rayon::prelude::*;
 
@@ -29,6 +28,20 @@ use rayon::prelude::*;
 pub const RECHECK_TOL: f64 = 1e-3;
 /// Synthesis rounds (the first, plus re-tunes with added members).
 pub const MAX_ROUNDS: usize = 3;
+
+/// The parametric uncertainty of a family: ranges sampled at evenly spaced points, corners
+/// included (a model file's `[uncertainty]` table converts into this).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ranges {
+    /// Relative gain range `[lo, hi]`.
+    pub gain: Option<(f64, f64)>,
+    /// Delay range `[lo, hi]` in seconds (replaces each base plant's delay).
+    pub delay: Option<(f64, f64)>,
+    /// Points per range for synthesis.
+    pub samples: usize,
+    /// Points per range for the dense re-check.
+    pub check_samples: usize,
+}
 
 /// One member of a family: a base plant, scaled and with its delay replaced.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,7 +71,7 @@ pub fn range_samples(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 /// The members with `n` samples per range: the nominal first, then every base plant at every
 /// (gain, delay) sample point. A sample point that is the nominal plant (gain 1 and the
 /// nominal delay `delay0`, to 1e-12) is not repeated.
-pub fn member_specs(base_names: &[String], delay0: f64, unc: &Uncertainty, n: usize) -> Vec<MemberSpec> {
+pub fn member_specs(base_names: &[String], delay0: f64, unc: &Ranges, n: usize) -> Vec<MemberSpec> {
     let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300);
     let gains = unc.gain.map_or(vec![1.0], |(lo, hi)| range_samples(lo, hi, n));
     let delays: Vec<Option<f64>> =
@@ -92,8 +105,8 @@ pub fn member_specs(base_names: &[String], delay0: f64, unc: &Uncertainty, n: us
 pub struct Family<'a> {
     /// Base plants (0: the nominal model) and their names.
     pub bases: &'a [(String, AxisPlant)],
-    /// The uncertainty.
-    pub uncertainty: &'a Uncertainty,
+    /// The ranges sampled around every base plant.
+    pub ranges: Ranges,
     /// The law.
     pub law: ControlLaw,
     /// Sensitivity weight.
@@ -119,12 +132,12 @@ impl Family<'_> {
 
     /// The synthesis members (`samples` per range).
     pub fn synthesis_members(&self) -> Vec<MemberSpec> {
-        member_specs(&self.names(), self.bases[0].1.delay(), self.uncertainty, self.uncertainty.samples)
+        member_specs(&self.names(), self.bases[0].1.delay(), &self.ranges, self.ranges.samples)
     }
 
     /// The re-check members (`check_samples` per range).
     pub fn check_members(&self) -> Vec<MemberSpec> {
-        member_specs(&self.names(), self.bases[0].1.delay(), self.uncertainty, self.uncertainty.check_samples)
+        member_specs(&self.names(), self.bases[0].1.delay(), &self.ranges, self.ranges.check_samples)
     }
 }
 
@@ -175,6 +188,28 @@ pub struct DenseCheck {
     pub all_stable: bool,
 }
 
+/// Worst `J_S` and `J_R` over members (`∞` when one is unstable).
+pub fn worst_of(members: &[MemberReport]) -> (f64, f64) {
+    let js = members.iter().map(|m| if m.stable { m.js } else { f64::INFINITY }).fold(0.0, f64::max);
+    let jr = members.iter().map(|m| if m.stable { m.jr } else { f64::INFINITY }).fold(0.0, f64::max);
+    (js, jr)
+}
+
+/// The robust [`Outcome`] of a gain set: over the synthesis members and the dense re-check
+/// together, unstable if any loop is, infeasible if any `J_R > 1`, met when every `J_S ≤ 1`.
+pub fn robust_outcome(members: &[MemberReport], check: &DenseCheck) -> Outcome {
+    let (js, jr) = worst_of(members);
+    if !(check.all_stable && members.iter().all(|m| m.stable)) {
+        Outcome::Unstable
+    } else if jr.max(check.worst_jr) > 1.0 + FEAS_TOL {
+        Outcome::Infeasible
+    } else if js.max(check.worst_js) > 1.0 {
+        Outcome::NotMet
+    } else {
+        Outcome::Met
+    }
+}
+
 /// The outcome of [`tune_robust`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobustResult {
@@ -207,6 +242,13 @@ pub struct RobustResult {
     pub evaluations: usize,
     /// Why the winning start stopped.
     pub termination: Termination,
+}
+
+impl RobustResult {
+    /// The robust outcome of the final gains ([`robust_outcome`]).
+    pub fn outcome(&self) -> Outcome {
+        robust_outcome(&self.members, &self.check)
+    }
 }
 
 /// The per-member reports of `gains` on `members` (active flags set).
@@ -347,28 +389,20 @@ mod tests {
 
     #[test]
     fn members_are_the_nominal_then_the_grid() {
-        let unc = Uncertainty {
-            gain: Some((0.8, 1.2)),
-            delay: Some((0.004, 0.012)),
-            models: vec![],
-            samples: 3,
-            check_samples: 11,
-        };
+        let unc = Ranges { gain: Some((0.8, 1.2)), delay: Some((0.004, 0.012)), samples: 3, check_samples: 11 };
         let m = member_specs(&["pitch.toml".into()], 0.006943, &unc, 3);
         assert_eq!(m.len(), 10);
         assert_eq!(m[0].label, "nominal");
         assert_eq!(m[1].label, "gain 0.8, delay 4 ms");
-        let unc =
-            Uncertainty { gain: Some((0.8, 1.2)), delay: None, models: vec!["b".into()], samples: 3, check_samples: 5 };
+        let unc = Ranges { gain: Some((0.8, 1.2)), delay: None, samples: 3, check_samples: 5 };
         let m = member_specs(&["a".into(), "b".into()], 0.0, &unc, 3);
         // nominal; a at 0.8, 1.2 (1.0 is the nominal); b at 0.8, 1.0, 1.2.
         assert_eq!(m.len(), 6);
         assert_eq!(m[5].label, "b, gain 1.2");
         // A symmetric delay range has the nominal at its centre: 9 members, not 10.
-        let unc = Uncertainty {
+        let unc = Ranges {
             gain: Some((0.8, 1.2)),
             delay: Some((0.5 * 0.006943, 1.5 * 0.006943)),
-            models: vec![],
             samples: 3,
             check_samples: 11,
         };

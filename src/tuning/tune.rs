@@ -146,6 +146,18 @@ pub struct TuneResult {
     pub feasible_starts: usize,
 }
 
+impl TuneResult {
+    /// The outcome of the returned design: [`Analysis::outcome`], except that a search that
+    /// found no feasible start (by the optimiser's tighter `SqpOptions::feas_tol`, or failing
+    /// the exact-delay check) is never better than infeasible.
+    pub fn outcome(&self) -> Outcome {
+        match self.analysis.outcome() {
+            Outcome::Met | Outcome::NotMet if !self.feasible => Outcome::Infeasible,
+            o => o,
+        }
+    }
+}
+
 /// Frequency where `|W_S⁻¹(jω)| = −3 dB`, the bandwidth a requirement asks for.
 pub fn requested_bandwidth(problem: &Problem) -> f64 {
     let target = crate::weights::db_to_mag(-3.0);

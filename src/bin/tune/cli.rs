@@ -144,6 +144,14 @@ pub struct ProblemArgs {
     /// Requirement set: a shipped name (hbw, lbw) or a requirement file.
     #[arg(long, value_name = "NAME|FILE")]
     pub req: Option<String>,
+    #[command(flatten)]
+    pub lp: LoopArgs,
+}
+
+/// How the loop around the plant is modelled (shared by `tune`, `tune analyze` and
+/// `tune sweep`).
+#[derive(Args, Debug, Clone)]
+pub struct LoopArgs {
     /// Padé order of the delay approximant used for synthesis and stability (1-10).
     #[arg(long, default_value_t = attune::tuning::DEFAULT_PADE, value_name = "Q")]
     pub pade: usize,
@@ -152,6 +160,18 @@ pub struct ProblemArgs {
     /// plant.
     #[arg(long, value_name = "N")]
     pub deriv_filter: Option<f64>,
+}
+
+/// The multi-start search (shared by `tune` and `tune sweep`).
+#[derive(Args, Debug, Clone)]
+pub struct SearchArgs {
+    /// Number of starting points (a nominal design plus seeded random perturbations), 1 to
+    /// 10000.
+    #[arg(long, default_value_t = 8, value_name = "N", value_parser = parse_starts)]
+    pub starts: usize,
+    /// Seed of the random starts (same seed, same input: same bits).
+    #[arg(long, default_value_t = 1, value_name = "S")]
+    pub seed: u64,
 }
 
 /// Figures (`--plot DIR`) and the reference filter of the step figure.
@@ -250,13 +270,8 @@ pub struct TuneArgs {
     /// Bound gains, e.g. `--bound kr=1:20`; repeatable or comma-separated.
     #[arg(long, value_name = "GAIN=LO:HI")]
     pub bound: Vec<String>,
-    /// Number of starting points (a nominal design plus seeded random perturbations), 1 to
-    /// 10000.
-    #[arg(long, default_value_t = 8, value_name = "N", value_parser = parse_starts)]
-    pub starts: usize,
-    /// Seed of the random starts (same seed, same input: same bits).
-    #[arg(long, default_value_t = 1, value_name = "S")]
-    pub seed: u64,
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// Robust tuning over the family of the model file's [uncertainty] table (gain and delay
     /// ranges sampled at their corners and interior points, further models): minimise the
     /// worst J_S subject to the worst J_R <= 1 and every member stable; the result is
@@ -414,18 +429,10 @@ pub struct SweepArgs {
     /// A set of fixed gains, e.g. `kd=0`; `none` for none. Each occurrence is one set.
     #[arg(long, value_name = "SET")]
     pub fix: Vec<String>,
-    /// Starting points per case (1 to 10000).
-    #[arg(long, default_value_t = 8, value_name = "N", value_parser = parse_starts)]
-    pub starts: usize,
-    /// Seed of the random starts (the same for every case).
-    #[arg(long, default_value_t = 1, value_name = "S")]
-    pub seed: u64,
-    /// Padé order of the delay.
-    #[arg(long, default_value_t = attune::tuning::DEFAULT_PADE, value_name = "Q")]
-    pub pade: usize,
-    /// Derivative filter N (rad/s) for the cascade.
-    #[arg(long, value_name = "N")]
-    pub deriv_filter: Option<f64>,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    #[command(flatten)]
+    pub lp: LoopArgs,
     /// Results file (written as cases finish).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: PathBuf,

@@ -95,8 +95,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
     let mut status = Exit::Ok;
     for e in &entries {
         let mut pargs = args.problem.clone();
-        if pargs.deriv_filter.is_none() {
-            pargs.deriv_filter = e.deriv_filter;
+        if pargs.lp.deriv_filter.is_none() {
+            pargs.lp.deriv_filter = e.deriv_filter;
         }
         let problem = build_problem(&loaded.plant, e.gains.arch, &pargs, &req, &model_path)?;
         let t0 = Instant::now();

@@ -153,7 +153,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
             (i - 1, n)
         }
     };
-    if a.starts == 0 || !(1..=10).contains(&a.pade) {
+    if a.search.starts == 0 || !(1..=10).contains(&a.lp.pade) {
         return Err(bad_input("--starts must be >= 1 and --pade in 1..=10"));
     }
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
@@ -168,10 +168,10 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         model_fnv: format!("{:016x}", fnv(model_text.as_bytes())),
         cases: all.len(),
         cases_fnv: format!("{:016x}", fnv(keys.as_bytes())),
-        starts: a.starts,
-        seed: a.seed,
-        pade: a.pade,
-        deriv_filter: a.deriv_filter,
+        starts: a.search.starts,
+        seed: a.search.seed,
+        pade: a.lp.pade,
+        deriv_filter: a.lp.deriv_filter,
         shard: a.shard.clone(),
     };
     let prov_path = provenance_path(&a.output);
@@ -247,9 +247,9 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         file.sync_data().ok();
     }
     let opts = SweepOptions {
-        tune: TuneOptions { starts: a.starts, seed: a.seed, ..TuneOptions::default() },
-        pade: a.pade,
-        deriv_filter: a.deriv_filter,
+        tune: TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() },
+        pade: a.lp.pade,
+        deriv_filter: a.lp.deriv_filter,
     };
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -33,13 +33,7 @@ struct Done {
 }
 
 fn exit_of(res: &TuneResult) -> Exit {
-    if !res.feasible {
-        Exit::Infeasible
-    } else if res.analysis.met {
-        Exit::Ok
-    } else {
-        Exit::NotMet
-    }
+    crate::exit::exit_of_outcome(res.outcome())
 }
 
 fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
@@ -71,7 +65,7 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
             evaluations: res.evaluations,
             termination: res.termination.name().to_string(),
             starts: res.starts.len(),
-            seed: Some(args.seed),
+            seed: Some(args.search.seed),
             best_start: res.best_start,
             feasible_starts: res.feasible_starts,
         },
@@ -120,7 +114,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
         }
     }
     let multi = args.model.is_none();
-    if args.starts == 0 {
+    if args.search.starts == 0 {
         return Err(bad_input("--starts must be at least 1"));
     }
     let mut jobs = Vec::new();
@@ -153,7 +147,8 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
         let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path)?;
         let fixed = parse_fix(arch, &args.fix, axis)?;
         let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
-        let opts = TuneOptions { starts: args.starts, seed: args.seed, fixed, bounds, ..TuneOptions::default() };
+        let opts =
+            TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
         jobs.push(Job { opts, axis, model_str: path.display().to_string(), model_path: path, loaded, req, problem });
     }
     // Every option is validated before any work: --emit needs an exportable law and model, and

@@ -1,7 +1,7 @@
 //! `tune --robust` and `tune analyze --robust`: the family of a model file's `[uncertainty]`.
 
 use crate::cli::{AnalyzeArgs, TuneArgs};
-use crate::exit::{bad_input, lib_error, worst, Exit};
+use crate::exit::{bad_input, exit_of_outcome, lib_error, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
 use crate::setup::{
@@ -10,8 +10,10 @@ use crate::setup::{
 use anyhow::Result;
 use attune::arch::{Arch, Gains};
 use attune::spec::{Requirement, Uncertainty};
-use attune::tuning::robust::{dense_check, member_reports, tune_robust, DenseCheck, Family, MemberReport};
-use attune::tuning::tune::FEAS_TOL;
+use attune::tuning::robust::{
+    dense_check, member_reports, robust_outcome, tune_robust, worst_of, DenseCheck, Family, MemberReport,
+};
+use attune::tuning::Outcome;
 use attune::tuning::{analyze, AxisPlant, Problem, TuneOptions};
 use serde_json::json;
 use std::path::Path;
@@ -62,7 +64,7 @@ pub fn load_family(path: &Path) -> Result<LoadedFamily> {
 fn family<'a>(lf: &'a LoadedFamily, problem: &Problem) -> Family<'a> {
     Family {
         bases: &lf.bases,
-        uncertainty: &lf.uncertainty,
+        ranges: lf.uncertainty.ranges(),
         law: problem.law,
         ws: problem.ws,
         wr: problem.wr,
@@ -108,20 +110,11 @@ fn table(members: &[MemberReport]) -> String {
     s
 }
 
-fn worst_of(members: &[MemberReport]) -> (f64, f64) {
-    let js = members.iter().map(|m| if m.stable { m.js } else { f64::INFINITY }).fold(0.0, f64::max);
-    let jr = members.iter().map(|m| if m.stable { m.jr } else { f64::INFINITY }).fold(0.0, f64::max);
-    (js, jr)
-}
-
-fn robust_met(js: f64, jr: f64, check: &DenseCheck) -> bool {
-    js <= 1.0 && jr <= 1.0 + FEAS_TOL && check.all_stable && check.worst_js <= 1.0 && check.worst_jr <= 1.0 + FEAS_TOL
-}
-
 /// The robust section of a report.
 fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds: usize, added: &[String]) -> Extra {
     let (js, jr) = worst_of(members);
-    let met = robust_met(js, jr, check);
+    let outcome = robust_outcome(members, check);
+    let met = outcome == Outcome::Met;
     let who = |f: fn(&MemberReport) -> bool| members.iter().find(|m| f(m)).map_or("", |m| m.label.as_str()).to_string();
     let (ws, wr) = (who(|m| m.active_js), who(|m| m.active_jr));
     let mut text = format!(
@@ -159,14 +152,15 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         text +=
             &format!("           the re-check added {} to the synthesis family ({rounds} rounds)\n", added.join("; "));
     }
-    let status = if met {
-        "robust requirement met on every member (worst J_S <= 1, worst J_R <= 1, all stable)".to_string()
-    } else if !(check.all_stable && members.iter().all(|m| m.stable)) {
-        "robust requirement NOT met: some member is unstable".to_string()
-    } else if jr.max(check.worst_jr) > 1.0 + FEAS_TOL {
-        format!("robust requirement NOT met: worst J_R = {} > 1", num(jr.max(check.worst_jr), 6))
-    } else {
-        format!("robust requirement NOT met: worst J_S = {} > 1", num(js.max(check.worst_js), 6))
+    let status = match outcome {
+        Outcome::Met => {
+            "robust requirement met on every member (worst J_S <= 1, worst J_R <= 1, all stable)".to_string()
+        }
+        Outcome::Unstable => "robust requirement NOT met: some member is unstable".to_string(),
+        Outcome::Infeasible => {
+            format!("robust requirement NOT met: worst J_R = {} > 1", num(jr.max(check.worst_jr), 6))
+        }
+        Outcome::NotMet => format!("robust requirement NOT met: worst J_S = {} > 1", num(js.max(check.worst_js), 6)),
     };
     text += &format!("robust     {status}\n");
     let fin = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };
@@ -203,16 +197,6 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     Extra { text, json_key: "robust", json, toml }
 }
 
-fn exit_of(feasible: bool, met: bool) -> Exit {
-    if !feasible {
-        Exit::Infeasible
-    } else if met {
-        Exit::Ok
-    } else {
-        Exit::NotMet
-    }
-}
-
 /// `tune --robust`: one gain set for the family.
 pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)]) -> Result<Exit> {
     let path = args.model.as_ref().ok_or_else(|| {
@@ -233,8 +217,9 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
     let fixed = parse_fix(arch, &args.fix, axis)?;
     let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
-    let opts = TuneOptions { starts: args.starts, seed: args.seed, fixed, bounds, ..TuneOptions::default() };
-    if args.starts == 0 {
+    let opts =
+        TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
+    if args.search.starts == 0 {
         return Err(bad_input("--starts must be at least 1"));
     }
     // Everything an export needs is checked before the work.
@@ -272,8 +257,8 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
             iterations: res.iterations,
             evaluations: res.evaluations,
             termination: res.termination.name().to_string(),
-            starts: args.starts,
-            seed: Some(args.seed),
+            starts: args.search.starts,
+            seed: Some(args.search.seed),
             best_start: Some(res.best_start),
             feasible_starts: res.feasible_starts,
         },
@@ -285,7 +270,8 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
     };
     // Infeasible when any member, of the synthesis family or of the re-check, violates J_R or
     // stability (as `tune analyze --robust` decides).
-    let feasible = res.feasible && res.check.all_stable && res.check.worst_jr <= 1.0 + FEAS_TOL;
+    let outcome = res.outcome();
+    let feasible = res.feasible && matches!(outcome, Outcome::Met | Outcome::NotMet);
     let fmt = report_format(&args.output);
     let text = report.render(fmt);
     let to_file = args.output.output.as_deref().filter(|p| *p != Path::new("-"));
@@ -331,7 +317,7 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
     if let Some(dir) = &args.plot.plot {
         plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args)?;
     }
-    Ok(exit_of(feasible, res.met))
+    Ok(if feasible { exit_of_outcome(outcome) } else { Exit::Infeasible })
 }
 
 /// Figures of the nominal member and of the members that set the worst cases.
@@ -389,8 +375,8 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
     let mut set = ReportSet::new(entries.len() > 1, fmt);
     for (label, gains, filter) in entries {
         let mut pargs = args.problem.clone();
-        if pargs.deriv_filter.is_none() {
-            pargs.deriv_filter = *filter;
+        if pargs.lp.deriv_filter.is_none() {
+            pargs.lp.deriv_filter = *filter;
         }
         let problem = build_problem(&lf.nominal.plant, gains.arch, &pargs, &req, model_path)?;
         let t0 = Instant::now();
@@ -399,10 +385,7 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
         let members = member_reports(&fam, &fam.synthesis_members(), gains).map_err(|e| bad_input(format!("{e}")))?;
         let (check, _, _) = dense_check(&fam, gains).map_err(|e| bad_input(format!("{e}")))?;
         let seconds = t0.elapsed().as_secs_f64();
-        let (js, jr) = worst_of(&members);
-        let feasible = members.iter().all(|m| m.stable) && jr <= 1.0 + FEAS_TOL;
-        let s = exit_of(feasible && check.all_stable && check.worst_jr <= 1.0 + FEAS_TOL, robust_met(js, jr, &check));
-        status = worst(status, s);
+        status = worst(status, exit_of_outcome(robust_outcome(&members, &check)));
         let report = Report {
             model: &model_str,
             model_name: lf.nominal.model.name.as_deref(),

@@ -140,12 +140,12 @@ pub fn build_problem(
     model_path: &Path,
 ) -> Result<Problem> {
     let law = ControlLaw::new(arch)
-        .with_deriv_filter(args.deriv_filter)
+        .with_deriv_filter(args.lp.deriv_filter)
         .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
-    if !(1..=10).contains(&args.pade) {
-        return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.pade)));
+    if !(1..=10).contains(&args.lp.pade) {
+        return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.lp.pade)));
     }
-    Problem::new(plant.clone(), law, req.ws, req.wr, args.pade)
+    Problem::new(plant.clone(), law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
         .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))
 }
