@@ -156,9 +156,11 @@ impl SqpOptions {
         if !(self.escalation_factor.is_finite() && self.escalation_factor > 1.0) {
             return bad("escalation_factor must be finite and > 1");
         }
-        if !(pos(self.min_radius) && self.min_radius < self.initial_radius && self.initial_radius <= self.max_radius)
-            || !self.max_radius.is_finite()
-        {
+        let radii_ok = pos(self.min_radius)
+            && self.min_radius < self.initial_radius
+            && self.initial_radius <= self.max_radius
+            && self.max_radius.is_finite();
+        if !radii_ok {
             return bad("radii must satisfy 0 < min_radius < initial_radius <= max_radius < inf");
         }
         if !(self.armijo > 0.0 && self.armijo < 0.5) {
