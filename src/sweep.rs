@@ -345,12 +345,12 @@ pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
             row.iterations = res.iterations;
             row.evaluations = res.evaluations;
             row.termination = res.termination.name().into();
-            row.status = if !res.feasible {
-                "infeasible"
-            } else if a.met {
-                "met"
-            } else {
-                "not-met"
+            // An unstable best design is "infeasible" too: no start found stabilising gains
+            // with J_R <= 1.
+            row.status = match res.outcome() {
+                crate::tuning::Outcome::Met => "met",
+                crate::tuning::Outcome::NotMet => "not-met",
+                crate::tuning::Outcome::Infeasible | crate::tuning::Outcome::Unstable => "infeasible",
             }
             .into();
             if !res.feasible {

@@ -163,20 +163,12 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         Outcome::NotMet => format!("robust requirement NOT met: worst J_S = {} > 1", num(js.max(check.worst_js), 6)),
     };
     text += &format!("robust     {status}\n");
-    let fin = |x: f64| if x.is_finite() { json!(x) } else { serde_json::Value::Null };
+    // serde_json writes an unstable member's infinite norms as null.
     let json = json!({
-        "members": members.iter().map(|m| json!({
-            "label": m.label, "gain": m.gain, "delay_s": m.delay_s, "js": fin(m.js), "jr": fin(m.jr),
-            "js_exact": fin(m.js_exact), "jr_exact": fin(m.jr_exact),
-            "drb_rad_s": m.drb_rad_s, "omega_t_rad_s": m.omega_t_rad_s, "stable": m.stable,
-            "active_js": m.active_js, "active_jr": m.active_jr,
-        })).collect::<Vec<_>>(),
-        "worst_js": fin(js),
-        "worst_jr": fin(jr),
-        "check": {
-            "members": check.members, "worst_js": fin(check.worst_js), "worst_js_member": check.worst_js_member,
-            "worst_jr": fin(check.worst_jr), "worst_jr_member": check.worst_jr_member, "all_stable": check.all_stable,
-        },
+        "members": members,
+        "worst_js": js,
+        "worst_jr": jr,
+        "check": check,
         "rounds": rounds,
         "added": added,
         "met": met,
