@@ -32,8 +32,8 @@
 //! ```
 
 pub mod arch;
+pub mod autopilot;
 pub mod error;
-pub mod export;
 pub mod linalg;
 pub mod loops;
 pub mod lti;

@@ -16,7 +16,10 @@
 //!   `docs/reference-models.md`), so eq 46 is taken as the definition.
 
 pub mod cascade;
+pub mod elements;
 pub mod pi;
+
+pub use elements::{FilterChain, LoopElements, Notch};
 
 use crate::error::{Error, Result};
 use crate::linalg::C64;
@@ -105,6 +108,9 @@ pub struct ControlLaw {
     /// Whether the law receives the reference rate `ω_d` (the PI-like law always does; the
     /// cascade only with the feed-forward of eq 34).
     pub rate_feedforward: bool,
+    /// An autopilot's fixed elements around the cascade ([`elements`]); `None` is the paper's
+    /// loop.
+    pub elements: Option<LoopElements>,
 }
 
 /// `K(s)` as the row `[K_θ, K_q, K_q̇]` and its derivatives with respect to each gain.
@@ -120,11 +126,36 @@ impl ControlLaw {
     /// The law with its defaults: the cascade with `N = ∞` and no rate feed-forward, the
     /// PI-like law with the `ω_d` it requires.
     pub fn new(arch: Arch) -> ControlLaw {
-        ControlLaw { arch, deriv_filter: None, rate_feedforward: arch == Arch::Pi }
+        ControlLaw { arch, deriv_filter: None, rate_feedforward: arch == Arch::Pi, elements: None }
+    }
+
+    /// Puts an autopilot's fixed elements into the loop. The cascade only, with a finite
+    /// derivative filter (every autopilot filters its D term) and without the rate
+    /// feed-forward (the profiles model the loop, not the reference path).
+    pub fn with_elements(mut self, e: LoopElements) -> Result<ControlLaw> {
+        if self.arch != Arch::Cascade {
+            return Err(Error::InvalidArgument(
+                "autopilot loop elements apply to the cascade law only (PX4 and ArduPilot run a cascade)".into(),
+            ));
+        }
+        if self.deriv_filter.is_none() {
+            return Err(Error::InvalidArgument(
+                "autopilot loop elements need a finite derivative filter N (the autopilot's D-term filter)".into(),
+            ));
+        }
+        if self.rate_feedforward {
+            return Err(Error::InvalidArgument("autopilot loop elements are modelled without the rate feed-forward".into()));
+        }
+        e.validate()?;
+        self.elements = if e.is_none() { None } else { Some(e) };
+        Ok(self)
     }
 
     /// Sets the derivative filter (cascade only; `N > 0` rad/s).
     pub fn with_deriv_filter(mut self, n: Option<f64>) -> Result<ControlLaw> {
+        if n.is_none() && self.elements.is_some() {
+            return Err(Error::InvalidArgument("autopilot loop elements need a finite derivative filter N".into()));
+        }
         if let Some(v) = n {
             if self.arch != Arch::Cascade {
                 return Err(Error::InvalidArgument("a derivative filter applies to the cascade only".into()));
@@ -144,6 +175,9 @@ impl ControlLaw {
 
     /// `K(s)` and its gain derivatives at a complex point.
     pub fn row(&self, s: C64, g: &[f64; 4]) -> ControllerRow {
+        if let (Some(e), Some(n)) = (&self.elements, self.deriv_filter) {
+            return elements::row(s, g, n, e);
+        }
         match self.arch {
             Arch::Cascade => cascade::row(s, g, self.deriv_filter),
             Arch::Pi => pi::row(s, g),
@@ -154,6 +188,9 @@ impl ControlLaw {
     #[inline]
     pub fn row_value(&self, inv_s: C64, s: C64, g: &[f64; 4]) -> [C64; 3] {
         let zero = C64::new(0.0, 0.0);
+        if let (Some(e), Some(n)) = (&self.elements, self.deriv_filter) {
+            return elements::row_value(s, inv_s, g, n, e);
+        }
         match self.arch {
             Arch::Cascade => {
                 let [kp, ki, kd, kr] = *g;
@@ -172,6 +209,9 @@ impl ControlLaw {
 
     /// A state-space realisation of `K(s)`: inputs `[θ − θ_d, q − ω_d, q̇]`, output `u`.
     pub fn state_space(&self, g: &[f64; 4]) -> StateSpace {
+        if let (Some(e), Some(n)) = (&self.elements, self.deriv_filter) {
+            return elements::state_space(g, n, e);
+        }
         match self.arch {
             Arch::Cascade => cascade::state_space(g, self.deriv_filter),
             Arch::Pi => pi::state_space(g),

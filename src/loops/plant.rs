@@ -157,6 +157,21 @@ impl AxisPlant {
         }
     }
 
+    /// The plant with a further input delay `extra` (s): an autopilot's sampling (half a
+    /// sample of the hold plus the computation delay) in the loop.
+    pub fn with_extra_delay(&self, extra: f64) -> Result<AxisPlant> {
+        if !(extra.is_finite() && extra >= 0.0) {
+            return Err(Error::InvalidArgument(format!("an added delay of {extra} s must be finite and >= 0")));
+        }
+        if extra == 0.0 {
+            return Ok(self.clone());
+        }
+        match &self.kind {
+            Kind::Model { delay, .. } => self.perturbed(1.0, Some(delay + extra)),
+            Kind::Measured { frd, unstable_poles } => Ok(AxisPlant::measured(frd.delayed(extra)?, *unstable_poles)),
+        }
+    }
+
     /// A balanced realisation of `G(s)/s` with `e^{−sτ}` replaced by its Padé approximant of
     /// order `pade` (or without the delay when `None`).
     pub fn angle_ss(&self, pade: Option<usize>) -> Result<StateSpace> {

@@ -65,6 +65,15 @@ impl Frd {
         Frd::new(self.omega.clone(), self.resp.iter().map(|g| g * k).collect())
     }
 
+    /// The data times `e^{−jωτ}`: a further pure delay `tau` (s, ≥ 0).
+    pub fn delayed(&self, tau: f64) -> Result<Frd> {
+        if !(tau.is_finite() && tau >= 0.0) {
+            return Err(Error::InvalidArgument(format!("FRD delay {tau} s must be finite and >= 0")));
+        }
+        let resp = self.omega.iter().zip(&self.resp).map(|(&w, &g)| g * C64::from_polar(1.0, -w * tau)).collect();
+        Frd::new(self.omega.clone(), resp)
+    }
+
     /// The response at `omega` (rad/s): the data at a measured point, interpolated between
     /// points, held at the end values outside the range.
     pub fn eval(&self, omega: f64) -> C64 {

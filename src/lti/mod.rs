@@ -9,6 +9,7 @@
 //! * [`Frd`]: measured frequency-response data.
 
 pub mod connect;
+pub mod discrete;
 pub mod frd;
 pub mod freq;
 pub mod pade;

@@ -201,6 +201,13 @@ pub struct Model {
     /// The same for a model read as a multirotor rate loop (moment → rad/s): no delay,
     /// milliseconds typed as seconds, an angle output.
     pub rate_warnings: Vec<String>,
+    /// Which autopilot elements the model's response already contains (`includes = [...]`).
+    pub includes: crate::autopilot::Included,
+    /// The sample time of a discrete `[tf]` (`tf.ts`), which was converted to the continuous
+    /// model its zero-order-hold sampling reproduces.
+    pub sample_time: Option<f64>,
+    /// The `[identification]` table `tune identify` writes (provenance; not interpreted).
+    pub identification: Option<toml::Table>,
 }
 
 impl Model {
@@ -228,6 +235,8 @@ struct ModelDoc {
     zpk: Option<ZpkDoc>,
     frd: Option<FrdDoc>,
     uncertainty: Option<UncertaintyDoc>,
+    includes: Option<Vec<String>>,
+    identification: Option<toml::Table>,
 }
 
 #[derive(Deserialize)]
@@ -303,6 +312,7 @@ struct TfDoc {
     num: Option<Vec<f64>>,
     den: Option<Vec<f64>>,
     delay: Option<f64>,
+    ts: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -451,6 +461,20 @@ impl Model {
                 ))
             }
         };
+        let mut includes = crate::autopilot::Included::default();
+        for (i, name) in doc.includes.iter().flatten().enumerate() {
+            match name.as_str() {
+                "gyro_filter" => includes.gyro_filter = true,
+                "sampling" => includes.sampling = true,
+                other => {
+                    return Err(SpecError::new(
+                        format!("includes[{i}]"),
+                        format!("unknown element `{other}`: use \"gyro_filter\" and/or \"sampling\""),
+                    ))
+                }
+            }
+        }
+        let identification = doc.identification;
         let unc = match doc.uncertainty {
             Some(u) => Some(uncertainty(u, doc.frd.is_some())?),
             None => None,
@@ -478,20 +502,40 @@ impl Model {
                 uncertainty: unc,
                 warnings: Vec::new(),
                 rate_warnings: Vec::new(),
+                includes,
+                sample_time: None,
+                identification,
             });
         }
         let delay_given;
+        let mut sample_time = None;
         let lti = if let Some(tf) = doc.tf {
             let num = coefficients("tf.num", tf.num)?;
             let den = coefficients("tf.den", tf.den)?;
             if den.iter().all(|&x| x == 0.0) {
                 return Err(SpecError::new("tf.den", "all coefficients are zero"));
             }
-            delay_given = tf.delay.is_some();
+            delay_given = tf.delay.is_some() || tf.ts.is_some();
             let delay = delay_of("tf.delay", tf.delay)?;
-            let g = TransferFunction::new(num, den).map_err(|e| lti_err("tf.num", e))?;
+            let g = match tf.ts {
+                None => TransferFunction::new(num, den).map_err(|e| lti_err("tf.num", e))?,
+                Some(ts) => {
+                    let ts = positive("tf.ts", ts)?;
+                    if ts > 1.0 {
+                        return Err(SpecError::new("tf.ts", format!("{ts} s: a rate loop samples faster than 1 Hz")));
+                    }
+                    sample_time = Some(ts);
+                    let g = crate::lti::discrete::d2c_zoh(&num, &den, ts).map_err(|e| lti_err("tf.ts", e))?;
+                    // The samples of delay in z join the stated continuous delay.
+                    let total = g.delay() + delay;
+                    TransferFunction::new(g.num().to_vec(), g.den().to_vec())
+                        .and_then(|g| g.with_delay(total))
+                        .map_err(|e| lti_err("tf.ts", e))?
+                }
+            };
             pole_span("tf.den", &g)?;
-            LtiModel::Tf(g.with_delay(delay).map_err(|e| lti_err("tf.delay", e))?)
+            let d = if sample_time.is_some() { g.delay() } else { delay };
+            LtiModel::Tf(g.with_delay(d).map_err(|e| lti_err("tf.delay", e))?)
         } else if let Some(ss) = doc.ss {
             let a = matrix("ss.a", ss.a, None)?;
             if a.nrows() != a.ncols() {
@@ -554,6 +598,9 @@ impl Model {
             uncertainty: unc,
             warnings,
             rate_warnings,
+            includes,
+            sample_time,
+            identification,
         })
     }
 }

@@ -75,7 +75,8 @@ pub(super) fn plausibility_warnings(lti: &LtiModel, delay_given: bool) -> (Vec<S
         if alternating && near_one && poles.iter().any(|p| p.re > 0.0) {
             w.push(
                 "the denominator's coefficients alternate in sign and its roots lie near the unit circle: \
-                 these look like discrete-time (z-domain) coefficients, but [tf] is continuous (s-domain)"
+                 these look like discrete-time (z-domain) coefficients, but [tf] is continuous (s-domain); \
+                 for a discrete model give its sample time, tf.ts = T (s)"
                     .to_string(),
             );
         }

@@ -115,6 +115,8 @@ pub struct Family<'a> {
     pub wr: Weight,
     /// Padé order.
     pub pade: usize,
+    /// A delay added to every member after its own (an autopilot's sampling), in seconds.
+    pub extra_delay: f64,
 }
 
 impl Family<'_> {
@@ -127,7 +129,7 @@ impl Family<'_> {
         let (_, base) =
             self.bases.get(m.base).ok_or_else(|| Error::InvalidArgument(format!("no base plant {}", m.base)))?;
         let plant = if m.gain == 1.0 && m.delay.is_none() { base.clone() } else { base.perturbed(m.gain, m.delay)? };
-        Problem::new(plant, self.law, self.ws, self.wr, self.pade)
+        Problem::new(plant.with_extra_delay(self.extra_delay)?, self.law, self.ws, self.wr, self.pade)
     }
 
     /// The synthesis members (`samples` per range).

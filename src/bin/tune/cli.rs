@@ -158,8 +158,24 @@ pub struct LoopArgs {
     /// Derivative filter N in rad/s for the cascade's D(s) = K_D s/(1 + s/N). Default: pure
     /// derivative (N = infinity), which reproduces the paper's tables; needs a strictly proper
     /// plant.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", conflicts_with = "autopilot")]
     pub deriv_filter: Option<f64>,
+    /// Tune and check in an autopilot's own loop: `px4`, `px4@1.14`, `ardupilot`,
+    /// `ardupilot@4.4`. The profile adds the autopilot's gyro and D-term filters, where its D
+    /// term acts, its loop rates (hold and computation delay) and its limits, from the release's
+    /// defaults, the vehicle's --params and --set overrides. Cascade law only.
+    #[arg(long, value_name = "NAME[@VERSION]")]
+    pub autopilot: Option<String>,
+    /// The vehicle's parameter file (QGroundControl .params, or ArduPilot .param/.parm
+    /// NAME,VALUE lines): its filters and rates replace the profile's defaults, and
+    /// `tune analyze` without --gains reads the vehicle's current gains from it.
+    #[arg(long, value_name = "FILE", requires = "autopilot")]
+    pub params: Option<PathBuf>,
+    /// Override one profile setting, e.g. `--set IMU_DGYRO_CUTOFF=20` or
+    /// `--set compute_delay_ms=0.5`; repeatable or comma-separated. The report lists every
+    /// setting and where its value came from.
+    #[arg(long = "set", value_name = "NAME=VALUE", requires = "autopilot")]
+    pub set: Vec<String>,
 }
 
 /// The multi-start search (shared by `tune` and `tune sweep`).
@@ -228,8 +244,12 @@ impl From<AxisArg> for attune::spec::Axis {
 /// Autopilot export.
 #[derive(Args, Debug, Clone)]
 pub struct ExportArgs {
-    /// Write the gains for the autopilot: `--emit px4 FILE.params` (a QGroundControl parameter
-    /// file) or `--emit px4-shell FILE` (`param set` lines). Cascade law only. Repeatable.
+    /// Write the gains as autopilot parameters: `--emit px4 FILE.params` (QGroundControl),
+    /// `--emit px4-shell FILE` (`param set` lines) or `--emit ardupilot FILE.param`. Needs the
+    /// matching --autopilot (the gains must be tuned in that loop). Values outside the
+    /// documented ranges are clamped and the design re-checked as it will fly; nothing is written
+    /// for a design that is unstable or has J_R > 1 there, unless --force (then the file says
+    /// UNSAFE). With --params only the changed parameters are written. Repeatable.
     #[arg(long, num_args = 2, value_names = ["FORMAT", "FILE"], action = clap::ArgAction::Append)]
     pub emit: Vec<String>,
     /// The axis of a single-axis model, for --emit (default: the model file's `axis` key).
@@ -294,7 +314,8 @@ pub struct AnalyzeArgs {
     pub model: Option<PathBuf>,
     /// Gains: a gains file written by `tune`, or inline `kp=..,ki=..,kd=..,kr=..`
     /// (cascade) / `kr=..,kw=..,ki=..,kwi=..` (PI-like).
-    #[arg(long, value_name = "FILE|NAME=VALUE,...", required_unless_present = "compare")]
+    /// Without --gains, --autopilot with --params analyses the vehicle's own gains.
+    #[arg(long, value_name = "FILE|NAME=VALUE,...")]
     pub gains: Option<String>,
     /// Further gains files to report and draw on the same figures (the paper's Figs 8–10
     /// compare C_L, C_L^D0, G_L and C_H); each is labelled by its file name.

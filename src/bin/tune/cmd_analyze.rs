@@ -63,9 +63,30 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         inputs.extend(gains.into_iter().chain(req).chain(compare.iter().map(|p| p.as_path())));
         crate::io::refuse_clobber(&args.output.output.as_deref().into_iter().collect::<Vec<_>>(), &inputs)?;
     }
+    let cfg = crate::autopilot::config(&args.problem.lp)?;
+    let targets = crate::emit::targets(&args.export, cfg.as_ref())?;
     let loaded = load_plant(&model_path)?;
+    let axis = args.export.axis.map(Into::into).or(loaded.model.axis);
+    let applied = match &cfg {
+        Some(c) => Some(c.apply(axis, loaded.model.includes, &model_path)?),
+        None => None,
+    };
     let arch_arg: Option<Arch> = args.problem.arch.map(Into::into);
     let mut entries = Vec::new();
+    if args.gains.is_none() && compare.is_empty() {
+        // The vehicle's current gains, from --params.
+        let (Some(ap), Some(c)) = (&applied, &cfg) else {
+            return Err(bad_input("--gains is required (or --params with --autopilot for the vehicle's own gains)"));
+        };
+        let (_, file) = c.params.as_ref().ok_or_else(|| bad_input("--gains is required (or --params FILE)"))?;
+        let scale = crate::emit::torque_scale(loaded.model.input).map_err(|e| bad_input(format!("--params: {e}")))?;
+        let (gains, missing) =
+            ap.profile.vehicle_gains(file, scale).map_err(|e| bad_input(format!("--params: {e}")))?;
+        if !missing.is_empty() {
+            eprintln!("warning: --params: the file lacks {}; the release defaults are used", missing.join(", "));
+        }
+        entries.push(Entry { label: "vehicle".into(), gains, deriv_filter: None });
+    }
     if let Some(g) = &args.gains {
         let (gains, f) = load_gains(g, arch_arg, loaded.model.axis)?;
         let label = if Path::new(g).exists() { stem(Path::new(g)) } else { "gains".to_string() };
@@ -76,12 +97,12 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         entries.push(Entry { label: stem(path), gains, deriv_filter: f });
     }
     if args.robust {
-        if !crate::emit::targets(&args.export)?.is_empty() || args.plot.plot.is_some() {
+        if !targets.is_empty() || args.plot.plot.is_some() {
             return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
         }
         let e: Vec<(String, attune::arch::Gains, Option<f64>)> =
             entries.iter().map(|e| (e.label.clone(), e.gains, e.deriv_filter)).collect();
-        return crate::robust::analyze_gains(args, &model_path, &e);
+        return crate::robust::analyze_gains(args, &model_path, &e, applied.as_ref());
     }
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
@@ -95,10 +116,23 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
     let mut status = Exit::Ok;
     for e in &entries {
         let mut pargs = args.problem.clone();
-        if pargs.lp.deriv_filter.is_none() {
-            pargs.lp.deriv_filter = e.deriv_filter;
+        match &applied {
+            // The profile's D filter is the vehicle's; a gains file tuned with another says so.
+            Some(ap) => {
+                if let Some(n) = e.deriv_filter.filter(|n| (n - ap.lm.deriv_filter).abs() > 1e-9 * n) {
+                    eprintln!(
+                        "warning: {}: tuned with N = {} rad/s; the {} loop's D filter is N = {} rad/s, which is analysed",
+                        e.label,
+                        crate::fmt::num(n, 5),
+                        ap.profile.spec.autopilot.display(),
+                        crate::fmt::num(ap.lm.deriv_filter, 5)
+                    );
+                }
+            }
+            None if pargs.lp.deriv_filter.is_none() => pargs.lp.deriv_filter = e.deriv_filter,
+            None => {}
         }
-        let problem = build_problem(&loaded.plant, e.gains.arch, &pargs, &req, &model_path)?;
+        let problem = build_problem(&loaded.plant, e.gains.arch, &pargs, &req, &model_path, applied.as_ref())?;
         let t0 = Instant::now();
         let a = analyze(&problem, &e.gains).map_err(|err| lib_error(model_path.display(), err))?;
         let seconds = t0.elapsed().as_secs_f64();
@@ -127,6 +161,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             notes: loaded.frd.iter().map(|f| f.note()).collect(),
             measured: loaded.frd.as_ref().map(|f| f.json()),
             extra: None,
+            autopilot: applied.as_ref().map(|a| a.section()),
         };
         warnings_all.extend(warnings.into_iter().map(|w| format!("{label}: {w}")));
         set.push(label, &report);
@@ -136,26 +171,35 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
     for w in &warnings_all {
         eprintln!("warning: {w}");
     }
-    let targets = crate::emit::targets(&args.export)?;
-    if !targets.is_empty() {
+    if let (false, Some(ap)) = (targets.is_empty(), &applied) {
         if entries.len() != 1 {
             return Err(bad_input("--emit exports one gain set; drop --compare"));
         }
-        let axis = args.export.axis.map(Into::into).or(loaded.model.axis).ok_or_else(|| {
-            bad_input(format!(
-                "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
-                model_path.display()
-            ))
-        })?;
+        let axis = ap.profile.axis;
         let axes = [crate::emit::ExportAxis {
             axis,
             gains: entries[0].gains,
             problem: &problems[0],
             input: loaded.model.input,
+            applied: ap,
         }];
-        let comment = format!("attune {}: gains analysed on {}", env!("CARGO_PKG_VERSION"), model_path.display());
-        for n in crate::emit::write(&targets, &axes, &comment)? {
-            eprintln!("note: {n}");
+        let header = vec![format!(
+            "attune {}: {} gains analysed in the {} loop on {}",
+            env!("CARGO_PKG_VERSION"),
+            entries[0].label,
+            ap.profile.spec.autopilot.display(),
+            model_path.display()
+        )];
+        let w = crate::emit::write(&targets, &axes, &header, None, args.output.force)?;
+        for n in &w.notes {
+            if n.starts_with("error:") {
+                eprintln!("{n}");
+            } else {
+                eprintln!("note: {n}");
+            }
+        }
+        if w.refused {
+            status = worst(status, Exit::Infeasible);
         }
     }
     if let Some(dir) = &args.plot.plot {
@@ -164,7 +208,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             .zip(&problems)
             .map(|(e, p)| crate::plots::PlotDesign {
                 label: e.label.clone(),
-                plant: &loaded.plant,
+                plant: &p.plant,
                 law: p.law,
                 gains: e.gains,
                 pade: p.pade,

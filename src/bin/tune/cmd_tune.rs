@@ -22,6 +22,8 @@ struct Job {
     loaded: Loaded,
     req: Requirement,
     problem: Problem,
+    /// The autopilot profile the loop is modelled with.
+    applied: Option<crate::autopilot::Applied>,
 }
 
 /// Its outcome.
@@ -74,12 +76,14 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
         notes: job.loaded.frd.iter().map(|f| f.note()).collect(),
         measured: job.loaded.frd.as_ref().map(|f| f.json()),
         extra: None,
+        autopilot: job.applied.as_ref().map(|a| a.section()),
     }
 }
 
 pub fn run(args: &TuneArgs) -> Result<Exit> {
     let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
-    let emit_targets = emit::targets(&args.export)?;
+    let cfg = crate::autopilot::config(&args.problem.lp)?;
+    let emit_targets = emit::targets(&args.export, cfg.as_ref())?;
     {
         let mut outputs: Vec<&std::path::Path> = emit_targets.iter().map(|(_, p)| p.as_path()).collect();
         outputs.extend(args.output.output.as_deref());
@@ -95,7 +99,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
         crate::io::refuse_clobber(&outputs, &inputs)?;
     }
     if args.robust {
-        return crate::robust::tune(args, arch, &emit_targets);
+        return crate::robust::tune(args, arch, &emit_targets, cfg.as_ref());
     }
     // The axes to tune: one MODEL, or --roll/--pitch/--yaw.
     let mut specs: Vec<(Option<Axis>, PathBuf, Option<&String>)> = Vec::new();
@@ -144,18 +148,35 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
                 );
             }
         }
-        let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path)?;
+        let mut applied = match &cfg {
+            Some(c) => Some(c.apply(axis.or(loaded.model.axis), loaded.model.includes, &path)?),
+            None => None,
+        };
+        let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
         let fixed = parse_fix(arch, &args.fix, axis)?;
-        let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+        let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+        if let Some(ap) = applied.as_mut() {
+            let scale = emit::torque_scale(loaded.model.input).unwrap_or(1.0);
+            ap.bound_gains(&mut bounds, &fixed, scale);
+        }
         let opts =
             TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
-        jobs.push(Job { opts, axis, model_str: path.display().to_string(), model_path: path, loaded, req, problem });
+        jobs.push(Job {
+            opts,
+            axis,
+            model_str: path.display().to_string(),
+            model_path: path,
+            loaded,
+            req,
+            problem,
+            applied,
+        });
     }
     // Every option is validated before any work: --emit needs an exportable law and model, and
     // each axis.
     if !emit_targets.is_empty() {
         for j in &jobs {
-            attune::export::px4::exportable(arch, j.loaded.model.input)
+            emit::exportable(arch, j.loaded.model.input)
                 .map_err(|e| bad_input(format!("--emit: {}: {e}", j.model_path.display())))?;
         }
         if let Some(j) = jobs.iter().find(|j| j.axis.or(j.loaded.model.axis).is_none()) {
@@ -250,39 +271,37 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             eprintln!("warning: {}{w}", r.axis.map(|a| format!("{}: ", a.name())).unwrap_or_default());
         }
     }
-    if !emit_targets.is_empty() && unsafe_run && !args.output.force {
-        for (_, p) in &emit_targets {
-            eprintln!(
-                "error: not writing {}: no feasible stabilising design (exit 3); --force writes it, marked UNSAFE",
-                p.display()
-            );
-        }
-    } else if !emit_targets.is_empty() {
+    if !emit_targets.is_empty() {
         let mut axes = Vec::new();
         for (j, d) in jobs.iter().zip(&done) {
-            let axis = j.axis.or(j.loaded.model.axis).ok_or_else(|| {
-                bad_input(format!(
-                    "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
-                    j.model_path.display()
-                ))
-            })?;
+            let ap = j.applied.as_ref().expect("--emit is validated to need --autopilot");
             axes.push(ExportAxis {
-                axis,
+                axis: ap.profile.axis,
                 gains: d.res.analysis.gains,
-                problem: &j.problem,
+                problem: d.problem.as_ref().unwrap_or(&j.problem),
                 input: j.loaded.model.input,
+                applied: ap,
             });
         }
-        let comment = format!(
-            "{}attune {}: {} law, requirement(s) {}; models {}",
-            if unsafe_run { "UNSAFE (no feasible stabilising design; written because of --force): " } else { "" },
+        let header = vec![format!(
+            "attune {}: {} law tuned in the {} loop, requirement(s) {}; model(s) {}",
             env!("CARGO_PKG_VERSION"),
             arch.name(),
+            axes[0].applied.profile.spec.autopilot.display(),
             jobs.iter().map(|j| j.req.name.clone()).collect::<Vec<_>>().join(", "),
             jobs.iter().map(|j| j.model_path.display().to_string()).collect::<Vec<_>>().join(", ")
-        );
-        for n in emit::write(&emit_targets, &axes, &comment)? {
-            eprintln!("note: {n}");
+        )];
+        let design_unsafe = unsafe_run.then_some("no feasible stabilising design was found");
+        let w = emit::write(&emit_targets, &axes, &header, design_unsafe, args.output.force)?;
+        for n in &w.notes {
+            if n.starts_with("error:") {
+                eprintln!("{n}");
+            } else {
+                eprintln!("note: {n}");
+            }
+        }
+        if w.refused {
+            status = worst(status, Exit::Infeasible);
         }
     }
     if let Some(dir) = &args.plot.plot {
@@ -294,7 +313,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
                     Some(a) if multi => format!("{} {} {}", a.name(), arch.name(), j.req.name),
                     _ => format!("{} {}", arch.name(), j.req.name),
                 },
-                plant: &j.loaded.plant,
+                plant: &j.problem.plant,
                 law: j.problem.law,
                 gains: d.res.analysis.gains,
                 pade: j.problem.pade,

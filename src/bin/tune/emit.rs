@@ -1,89 +1,238 @@
-//! `--emit px4 FILE` / `--emit px4-shell FILE`: gains for the autopilot.
+//! `--emit px4|px4-shell|ardupilot FILE`: the gains as the autopilot's parameters, checked as
+//! they will fly.
 
+use crate::autopilot::{Applied, Config};
 use crate::cli::ExportArgs;
 use crate::exit::{bad_input, failure};
 use crate::fmt::num;
 use crate::io::write_atomic;
 use anyhow::Result;
-use attune::arch::{ControlLaw, Gains};
-use attune::export::px4::{self, dgyro_cutoff_hz, PX4_DEFAULT_DGYRO_CUTOFF_HZ};
+use attune::arch::{Arch, Gains};
+use attune::autopilot::params::{ardupilot_file, format_value, px4_shell, qgc_file};
+use attune::autopilot::{range_text, Autopilot};
 use attune::spec::{Axis, InputKind};
-use attune::tuning::{analyze, Problem};
+use attune::tuning::{analyze, Analysis, Outcome, Problem};
 use std::path::PathBuf;
+
+/// One requested file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// QGroundControl `.params`.
+    Px4,
+    /// `param set` lines.
+    Px4Shell,
+    /// ArduPilot `.param`.
+    ArduPilot,
+}
+
+impl Format {
+    fn autopilot(self) -> Autopilot {
+        match self {
+            Format::Px4 | Format::Px4Shell => Autopilot::Px4,
+            Format::ArduPilot => Autopilot::ArduPilot,
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Format::Px4 => "px4",
+            Format::Px4Shell => "px4-shell",
+            Format::ArduPilot => "ardupilot",
+        }
+    }
+}
+
+/// The requested outputs, validated against the profile the gains are tuned in.
+pub fn targets(args: &ExportArgs, cfg: Option<&Config>) -> Result<Vec<(Format, PathBuf)>> {
+    let mut out = Vec::new();
+    for pair in args.emit.chunks(2) {
+        let (fmt, file) = (&pair[0], &pair[1]);
+        let f = match fmt.as_str() {
+            "px4" => Format::Px4,
+            "px4-shell" => Format::Px4Shell,
+            "ardupilot" => Format::ArduPilot,
+            other => {
+                return Err(bad_input(format!("--emit: unknown format `{other}` (use px4, px4-shell or ardupilot)")));
+            }
+        };
+        match cfg {
+            None => {
+                return Err(bad_input(format!(
+                    "--emit {}: give --autopilot {}: the gains must be tuned and checked in the loop that flies (its \
+                     D-term and gyro filters and its sampling change J_R), not in the paper's",
+                    f.name(),
+                    f.autopilot().name()
+                )));
+            }
+            Some(c) if c.spec.autopilot != f.autopilot() => {
+                return Err(bad_input(format!(
+                    "--emit {}: the gains are tuned for {} (--autopilot {}); export to the autopilot they were tuned for",
+                    f.name(),
+                    c.spec.autopilot.display(),
+                    c.spec.autopilot.name()
+                )));
+            }
+            _ => {}
+        }
+        out.push((f, PathBuf::from(file)));
+    }
+    Ok(out)
+}
+
+/// N·m per normalised unit of the model's input (1 for a normalised model).
+pub fn torque_scale(input: InputKind) -> Result<f64, String> {
+    match input {
+        InputKind::Normalized => Ok(1.0),
+        InputKind::Torque { nm_per_unit: Some(t) } => Ok(t),
+        InputKind::Torque { nm_per_unit: None } => Err(
+            "the model's input is a physical torque (input = \"torque\"); the autopilot's rate controller outputs a \
+             normalised torque, so give torque_nm_per_unit (N·m produced by a normalised command of 1) in the model file"
+                .into(),
+        ),
+    }
+}
+
+/// Whether a design of law `arch` on a model with input `input` can be exported at all (checked
+/// before any work).
+pub fn exportable(arch: Arch, input: InputKind) -> Result<(), String> {
+    torque_scale(input)?;
+    if arch != Arch::Cascade {
+        return Err("the geometric PI-like law has no autopilot equivalent (PX4's and ArduPilot's cascades have no \
+                    integral of the attitude error and no K_wI); only the cascade can be exported"
+            .into());
+    }
+    Ok(())
+}
 
 /// One axis to export.
 pub struct ExportAxis<'a> {
     pub axis: Axis,
     pub gains: Gains,
+    /// The problem in the autopilot's loop.
     pub problem: &'a Problem,
     pub input: InputKind,
+    pub applied: &'a Applied,
 }
 
-/// The requested outputs, validated.
-pub fn targets(args: &ExportArgs) -> Result<Vec<(String, PathBuf)>> {
-    let mut out = Vec::new();
-    for pair in args.emit.chunks(2) {
-        let (fmt, file) = (&pair[0], &pair[1]);
-        match fmt.as_str() {
-            "px4" | "px4-shell" => out.push((fmt.clone(), PathBuf::from(file))),
-            other => return Err(bad_input(format!("--emit: unknown format `{other}` (use px4 or px4-shell)"))),
-        }
-    }
-    Ok(out)
+/// What [`write`] did.
+pub struct Written {
+    /// Lines for stderr.
+    pub notes: Vec<String>,
+    /// A file was refused because the design, as it will fly, is unstable or has J_R > 1.
+    pub refused: bool,
 }
 
-/// Writes the files; returns notes for stderr.
-pub fn write(targets: &[(String, PathBuf)], axes: &[ExportAxis], comment: &str) -> Result<Vec<String>> {
-    if targets.is_empty() {
-        return Ok(Vec::new());
-    }
-    let mut params = Vec::new();
-    for a in axes {
-        let p = px4::params(&[(a.axis, a.gains)], a.input).map_err(|e| bad_input(format!("--emit: {e}")))?;
-        params.extend(p);
-    }
+/// Exports every axis; `design_unsafe` is the reason the tuned design itself is unsafe
+/// (written only with `force`).
+pub fn write(
+    targets: &[(Format, PathBuf)],
+    axes: &[ExportAxis],
+    header: &[String],
+    design_unsafe: Option<&str>,
+    force: bool,
+) -> Result<Written> {
     let mut notes = Vec::new();
-    let n = axes.first().and_then(|a| a.problem.law.deriv_filter);
-    match n {
-        Some(n) => {
-            let hz = dgyro_cutoff_hz(n);
-            params.push(px4::Param { name: "IMU_DGYRO_CUTOFF".into(), value: hz });
-            notes.push(format!(
-                "IMU_DGYRO_CUTOFF = {} Hz has the -3 dB frequency of the tuned filter N = {} rad/s, but PX4's D filter is second-order \
-                 (and sits after IMU_GYRO_CUTOFF) where the tuned one is first-order: check the margins on the vehicle",
-                num(hz, 4),
-                num(n, 4)
+    if targets.is_empty() {
+        return Ok(Written { notes, refused: false });
+    }
+    let mut params: Vec<(String, f64)> = Vec::new();
+    let mut lines: Vec<String> = Vec::new();
+    let mut unsafe_why: Vec<String> = design_unsafe.map(|s| s.to_string()).into_iter().collect();
+    let mut clamps = Vec::new();
+    for a in axes {
+        let scale = torque_scale(a.input).map_err(|e| bad_input(format!("--emit: {e}")))?;
+        let ex = a.applied.profile.export(&a.gains, scale).map_err(|e| bad_input(format!("--emit: {e}")))?;
+        let tuned = analyze(a.problem, &a.gains).map_err(|e| failure(format!("--emit: {e}")))?;
+        let flown = analyze(a.problem, &ex.flown).map_err(|e| failure(format!("--emit: {e}")))?;
+        for p in ex.params.iter().filter(|p| p.clamped_from.is_some()) {
+            clamps.push(format!(
+                "{} {} clamped to {} (documented range {})",
+                p.name,
+                format_value(p.clamped_from.unwrap_or(p.value)),
+                format_value(p.value),
+                range_text(p.range)
             ));
         }
-        None => {
-            // The gains were tuned with a pure derivative; PX4 always filters it.
-            let wf = 2.0 * std::f64::consts::PI * PX4_DEFAULT_DGYRO_CUTOFF_HZ;
-            for a in axes {
-                let law: ControlLaw = a.problem.law.with_deriv_filter(Some(wf)).map_err(|e| failure(e.to_string()))?;
-                let filtered = Problem::new(a.problem.plant.clone(), law, a.problem.ws, a.problem.wr, a.problem.pade)
-                    .and_then(|p| analyze(&p, &a.gains))
-                    .map_err(|e| failure(format!("--emit: {e}")))?;
-                let plain = analyze(a.problem, &a.gains).map_err(|e| failure(format!("--emit: {e}")))?;
-                notes.push(format!(
-                    "{}: tuned with a pure derivative (N = inf); PX4 filters it (IMU_DGYRO_CUTOFF, default {} Hz). With a first-order \
-                     filter at that cutoff ({} rad/s) J_S {} -> {}, J_R {} -> {}{}; tune with --deriv-filter {} to include it",
-                    a.axis.name(),
-                    PX4_DEFAULT_DGYRO_CUTOFF_HZ,
-                    num(wf, 4),
-                    num(plain.js, 4),
-                    num(filtered.js, 4),
-                    num(plain.jr, 4),
-                    num(filtered.jr, 4),
-                    if filtered.stable { "" } else { " (UNSTABLE)" },
-                    num(wf, 5)
-                ));
+        if ex.clamped() {
+            notes.push(format!(
+                "{}: as it will fly (clamped): J_S {} -> {}, J_R {} -> {}{}",
+                a.axis.name(),
+                num(tuned.js, 5),
+                num(flown.js, 5),
+                num(tuned.jr, 5),
+                num(flown.jr, 5),
+                if flown.stable { "" } else { " (UNSTABLE)" }
+            ));
+        }
+        if !matches!(flown.outcome(), Outcome::Met | Outcome::NotMet) {
+            unsafe_why.push(format!("{}: {}", a.axis.name(), why(&flown)));
+        }
+        lines.push(figures(a.axis, &flown));
+        let vehicle = a.applied.vehicle.as_ref();
+        for p in ex.params {
+            let same = vehicle.and_then(|v| v.get(&p.name)).is_some_and(|&old| format_value(old) == format_value(p.value));
+            if !same && !params.iter().any(|(n, _)| *n == p.name) {
+                params.push((p.name, p.value));
             }
         }
     }
+    notes.extend(clamps.iter().map(|c| format!("clamped: {c}")));
+    let refused = !unsafe_why.is_empty() && !force;
+    if refused {
+        for (_, path) in targets {
+            notes.push(format!(
+                "error: not writing {}: {} (exit 3); --force writes it, marked UNSAFE",
+                path.display(),
+                unsafe_why.join("; ")
+            ));
+        }
+        return Ok(Written { notes, refused });
+    }
+    let mut comment = Vec::new();
+    if !unsafe_why.is_empty() {
+        comment.push(format!("UNSAFE: {}; written because of --force", unsafe_why.join("; ")));
+    }
+    comment.extend(header.iter().cloned());
+    if let Some(a) = axes.first() {
+        comment.extend(a.applied.profile.describe());
+    }
+    comment.extend(lines);
+    comment.extend(clamps.iter().map(|c| format!("clamped: {c}")));
+    if axes.iter().any(|a| a.applied.vehicle.is_some()) {
+        comment.push(format!("only the parameters that differ from the vehicle's file ({} of them)", params.len()));
+    }
     for (fmt, path) in targets {
-        let text = if fmt == "px4" { px4::qgc_file(&params, 1, 1, comment) } else { px4::shell(&params, comment) };
+        let text = match fmt {
+            Format::Px4 => qgc_file(&params, &comment),
+            Format::Px4Shell => px4_shell(&params, &comment),
+            Format::ArduPilot => ardupilot_file(&params, &comment),
+        };
         write_atomic(path, text.as_bytes())?;
         notes.push(format!("wrote {} ({} parameters)", path.display(), params.len()));
     }
-    Ok(notes)
+    Ok(Written { notes, refused })
+}
+
+fn why(a: &Analysis) -> String {
+    match a.outcome() {
+        Outcome::Unstable => "the loop is unstable".into(),
+        _ => format!("J_R = {} > 1 (exact delay {})", num(a.jr, 6), num(a.jr_exact, 6)),
+    }
+}
+
+/// One header line with the design's figures as it will fly.
+fn figures(axis: Axis, a: &Analysis) -> String {
+    let m = &a.metrics;
+    let opt = |v: Option<f64>, d: usize| v.map_or("none".into(), |x| num(x, d));
+    format!(
+        "{}: J_S {}, J_R {} (exact delay {}), w_DRB {} rad/s, w_T {} rad/s, GM {} dB, PM {} deg, disk margin {}",
+        axis.name(),
+        num(a.js, 5),
+        num(a.jr, 5),
+        num(a.jr_exact, 5),
+        opt(m.drb_rad_s, 4),
+        opt(m.omega_t_rad_s, 4),
+        opt(m.gain_margin_db, 3),
+        opt(m.phase_margin_deg, 3),
+        opt(m.disk_alpha, 3)
+    )
 }

@@ -12,6 +12,7 @@ macro_rules! eprintln {
     }};
 }
 
+mod autopilot;
 mod cli;
 mod cmd_analyze;
 mod cmd_norm;

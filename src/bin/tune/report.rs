@@ -87,6 +87,14 @@ pub struct Report<'a> {
     pub measured: Option<Value>,
     /// A further section (robust tuning).
     pub extra: Option<Extra>,
+    /// The autopilot profile the loop is modelled with (`--autopilot`).
+    pub autopilot: Option<AutopilotSection>,
+}
+
+/// The `autopilot` lines of a report and its JSON object.
+pub struct AutopilotSection {
+    pub lines: Vec<String>,
+    pub json: Value,
 }
 
 /// A further section of a report: text lines, a JSON value and `[report]` entries.
@@ -160,6 +168,8 @@ struct JsonReport<'a> {
     warnings: &'a [String],
     notes: &'a [String],
     measured: Option<&'a Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    autopilot: Option<&'a Value>,
 }
 
 impl Report<'_> {
@@ -250,6 +260,7 @@ impl Report<'_> {
             warnings: &self.warnings,
             notes: &self.notes,
             measured: self.measured.as_ref(),
+            autopilot: self.autopilot.as_ref().map(|a| &a.json),
         };
         // Through a `Value`, whose map keeps the keys sorted (the documented output).
         let mut v = serde_json::to_value(&doc).expect("a report serialises");
@@ -417,6 +428,9 @@ impl Report<'_> {
         }
         if let Some(e) = &self.extra {
             s += &e.text;
+        }
+        for l in self.autopilot.iter().flat_map(|a| &a.lines) {
+            s += &format!("autopilot  {l}\n");
         }
         for n in &self.notes {
             s += &format!("note       {n}\n");

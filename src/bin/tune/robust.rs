@@ -1,5 +1,6 @@
 //! `tune --robust` and `tune analyze --robust`: the family of a model file's `[uncertainty]`.
 
+use crate::autopilot::{Applied, Config};
 use crate::cli::{AnalyzeArgs, TuneArgs};
 use crate::exit::{bad_input, exit_of_outcome, lib_error, worst, Exit};
 use crate::fmt::num;
@@ -61,7 +62,7 @@ pub fn load_family(path: &Path) -> Result<LoadedFamily> {
     Ok(LoadedFamily { nominal, uncertainty, bases })
 }
 
-fn family<'a>(lf: &'a LoadedFamily, problem: &Problem) -> Family<'a> {
+fn family<'a>(lf: &'a LoadedFamily, problem: &Problem, ap: Option<&Applied>) -> Family<'a> {
     Family {
         bases: &lf.bases,
         ranges: lf.uncertainty.ranges(),
@@ -69,6 +70,7 @@ fn family<'a>(lf: &'a LoadedFamily, problem: &Problem) -> Family<'a> {
         ws: problem.ws,
         wr: problem.wr,
         pade: problem.pade,
+        extra_delay: ap.map_or(0.0, |a| a.lm.extra_delay),
     }
 }
 
@@ -190,7 +192,12 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
 }
 
 /// `tune --robust`: one gain set for the family.
-pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)]) -> Result<Exit> {
+pub fn tune(
+    args: &TuneArgs,
+    arch: Arch,
+    targets: &[(crate::emit::Format, std::path::PathBuf)],
+    cfg: Option<&Config>,
+) -> Result<Exit> {
     let path = args.model.as_ref().ok_or_else(|| {
         bad_input(
             "--robust tunes one axis: give MODEL (with an [uncertainty] table); tune each axis of a vehicle in turn",
@@ -205,10 +212,17 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
              then check the family with tune analyze --robust)"
         )));
     }
-    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, path)?;
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
+    let mut applied = match cfg {
+        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, path)?),
+        None => None,
+    };
+    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, path, applied.as_ref())?;
     let fixed = parse_fix(arch, &args.fix, axis)?;
-    let bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+    let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
+    if let Some(ap) = applied.as_mut() {
+        ap.bound_gains(&mut bounds, &fixed, crate::emit::torque_scale(lf.nominal.model.input).unwrap_or(1.0));
+    }
     let opts =
         TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
     if args.search.starts == 0 {
@@ -222,10 +236,10 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
                 path.display()
             )));
         }
-        attune::export::px4::exportable(arch, lf.nominal.model.input)
+        crate::emit::exportable(arch, lf.nominal.model.input)
             .map_err(|e| bad_input(format!("--emit: {}: {e}", path.display())))?;
     }
-    let fam = family(&lf, &problem);
+    let fam = family(&lf, &problem, applied.as_ref());
     let t0 = Instant::now();
     let res = tune_robust(&fam, &opts).map_err(|e| lib_error(path.display(), e))?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -259,6 +273,7 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
         notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
         measured: lf.nominal.frd.as_ref().map(|f| f.json()),
         extra: Some(extra(&lf, &res.members, &res.check, res.rounds, &res.added)),
+        autopilot: applied.as_ref().map(|a| a.section()),
     };
     // Infeasible when any member, of the synthesis family or of the re-check, violates J_R or
     // stability (as `tune analyze --robust` decides).
@@ -286,30 +301,41 @@ pub fn tune(args: &TuneArgs, arch: Arch, targets: &[(String, std::path::PathBuf)
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    if !targets.is_empty() && !feasible && !args.output.force {
-        for (_, p) in targets {
-            eprintln!("error: not writing {}: some member is unstable or has J_R > 1 (exit 3); --force writes it, marked UNSAFE", p.display());
-        }
-    } else if let (false, Some(axis)) = (targets.is_empty(), axis) {
-        let axes =
-            [crate::emit::ExportAxis { axis, gains: res.gains, problem: &problem, input: lf.nominal.model.input }];
-        let comment = format!(
-            "{}attune {}: {} law, robust over {} members, requirement {}; model {}",
-            if feasible { "" } else { "UNSAFE (some member unstable or J_R > 1; written because of --force): " },
+    let mut status = if feasible { exit_of_outcome(outcome) } else { Exit::Infeasible };
+    if let (false, Some(ap)) = (targets.is_empty(), &applied) {
+        let axes = [crate::emit::ExportAxis {
+            axis: ap.profile.axis,
+            gains: res.gains,
+            problem: &problem,
+            input: lf.nominal.model.input,
+            applied: ap,
+        }];
+        let header = vec![format!(
+            "attune {}: {} law tuned in the {} loop, robust over {} members, requirement {}; model {}",
             env!("CARGO_PKG_VERSION"),
             arch.name(),
+            ap.profile.spec.autopilot.display(),
             res.members.len(),
             req.name,
             path.display()
-        );
-        for n in crate::emit::write(targets, &axes, &comment)? {
-            eprintln!("note: {n}");
+        )];
+        let why = (!feasible).then_some("some member of the family is unstable or has J_R > 1");
+        let w = crate::emit::write(targets, &axes, &header, why, args.output.force)?;
+        for n in &w.notes {
+            if n.starts_with("error:") {
+                eprintln!("{n}");
+            } else {
+                eprintln!("note: {n}");
+            }
+        }
+        if w.refused {
+            status = worst(status, Exit::Infeasible);
         }
     }
     if let Some(dir) = &args.plot.plot {
-        plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args)?;
+        plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args, applied.as_ref())?;
     }
-    Ok(if feasible { exit_of_outcome(outcome) } else { Exit::Infeasible })
+    Ok(status)
 }
 
 /// Figures of the nominal member and of the members that set the worst cases.
@@ -321,8 +347,9 @@ fn plot_members(
     members: &[MemberReport],
     req: &Requirement,
     args: &TuneArgs,
+    ap: Option<&Applied>,
 ) -> Result<()> {
-    let fam = family(lf, problem);
+    let fam = family(lf, problem, ap);
     // Members the re-check added come from the dense sample.
     let mut specs = fam.synthesis_members();
     specs.extend(fam.check_members());
@@ -354,7 +381,12 @@ fn plot_members(
 }
 
 /// `tune analyze --robust`: the family's figures for each gain set.
-pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, Gains, Option<f64>)]) -> Result<Exit> {
+pub fn analyze_gains(
+    args: &AnalyzeArgs,
+    model_path: &Path,
+    entries: &[(String, Gains, Option<f64>)],
+    applied: Option<&Applied>,
+) -> Result<Exit> {
     let lf = load_family(model_path)?;
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
@@ -367,13 +399,13 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
     let mut set = ReportSet::new(entries.len() > 1, fmt);
     for (label, gains, filter) in entries {
         let mut pargs = args.problem.clone();
-        if pargs.lp.deriv_filter.is_none() {
+        if pargs.lp.deriv_filter.is_none() && applied.is_none() {
             pargs.lp.deriv_filter = *filter;
         }
-        let problem = build_problem(&lf.nominal.plant, gains.arch, &pargs, &req, model_path)?;
+        let problem = build_problem(&lf.nominal.plant, gains.arch, &pargs, &req, model_path, applied)?;
         let t0 = Instant::now();
         let a = analyze(&problem, gains).map_err(|e| bad_input(format!("{e}")))?;
-        let fam = family(&lf, &problem);
+        let fam = family(&lf, &problem, applied);
         let members = member_reports(&fam, &fam.synthesis_members(), gains).map_err(|e| bad_input(format!("{e}")))?;
         let (check, _, _) = dense_check(&fam, gains).map_err(|e| bad_input(format!("{e}")))?;
         let seconds = t0.elapsed().as_secs_f64();
@@ -391,6 +423,7 @@ pub fn analyze_gains(args: &AnalyzeArgs, model_path: &Path, entries: &[(String, 
             notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
             measured: lf.nominal.frd.as_ref().map(|f| f.json()),
             extra: Some(extra(&lf, &members, &check, 0, &[])),
+            autopilot: applied.map(|a| a.section()),
         };
         set.push(label, &report);
     }

@@ -131,21 +131,45 @@ pub fn relative_to(base: &Path, file: &str) -> PathBuf {
     base.parent().map(|d| d.join(f)).unwrap_or_else(|| f.to_path_buf())
 }
 
-/// Builds the synthesis problem.
+/// Builds the synthesis problem: the paper's loop, or the autopilot's when `ap` is given (its
+/// filters in the law, its sampling delay added to the plant).
 pub fn build_problem(
     plant: &AxisPlant,
     arch: Arch,
     args: &ProblemArgs,
     req: &Requirement,
     model_path: &Path,
+    ap: Option<&crate::autopilot::Applied>,
 ) -> Result<Problem> {
-    let law = ControlLaw::new(arch)
-        .with_deriv_filter(args.lp.deriv_filter)
-        .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
     if !(1..=10).contains(&args.lp.pade) {
         return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.lp.pade)));
     }
-    Problem::new(plant.clone(), law, req.ws, req.wr, args.lp.pade)
+    let (law, plant) = match ap {
+        None => {
+            let law = ControlLaw::new(arch)
+                .with_deriv_filter(args.lp.deriv_filter)
+                .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
+            (law, plant.clone())
+        }
+        Some(ap) => {
+            if arch != Arch::Cascade {
+                return Err(bad_input(format!(
+                    "--autopilot {}: {} runs a cascade; the PI-like law has no equivalent there (use --arch cascade)",
+                    ap.profile.spec.autopilot.name(),
+                    ap.profile.spec.autopilot.display()
+                )));
+            }
+            let law = ControlLaw::new(arch)
+                .with_deriv_filter(Some(ap.lm.deriv_filter))
+                .and_then(|l| l.with_elements(ap.lm.elements))
+                .map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+            let plant = plant
+                .with_extra_delay(ap.lm.extra_delay)
+                .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))?;
+            (law, plant)
+        }
+    };
+    Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
         .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))
 }

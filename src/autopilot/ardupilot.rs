@@ -1,0 +1,145 @@
+//! ArduPilot Copter's attitude and rate loops (one axis).
+//!
+//! Read from ArduPilot (see `docs/autopilots.md` §2):
+//! * `libraries/AC_AttitudeControl/AC_AttitudeControl.cpp`: the angle loop's rate target is
+//!   `sqrt_controller(e, ATC_ANG_*_P, …)`, linear (`ATC_ANG_*_P · e`) for small errors (27° on
+//!   roll and pitch with the default acceleration limits), limited by `ATC_RATE_*_MAX`
+//!   (deg/s, 0 = none);
+//! * `libraries/AC_PID/AC_PID.cpp` (`update_all`): the target passes the first-order `FLTT`,
+//!   the error `FLTT(target) − gyro` the first-order `FLTE`, and P, I **and D act on that
+//!   filtered error**; D differentiates it and passes the first-order `FLTD`; the integrator is
+//!   clamped at `IMAX` (output units); `FF` multiplies the filtered target outside the loop;
+//! * `libraries/AP_InertialSensor`: the gyro passes the two-pole low-pass `INS_GYRO_FILTER`;
+//! * the rate and attitude loops both run at `SCHED_LOOP_RATE`;
+//! * the parameter metadata (`@Range`) of `AC_AttitudeControl_Multi.cpp` for the ranges below.
+//!
+//! Unlike PX4 the D term also differentiates the attitude loop's target: the loop is not the
+//! paper's cascade with other names, so it is modelled as it runs ([`LoopElements::d_on_error`]).
+//! The yaw default of `FLTD` is 0 before 4.5 and 20 Hz from 4.5 (PR #26263); `FLTE` on yaw is
+//! 2.5 Hz, a filter inside the yaw rate loop. A filter at 0 Hz is off (`calc_lowpass_alpha_dt`
+//! returns 1); an unfiltered D is modelled as `N = 2·SCHED_LOOP_RATE` rad/s, as for PX4. The
+//! loop's hold is half a sample of `SCHED_LOOP_RATE` plus `compute_delay_ms`; the attitude
+//! loop runs in the same cycle, so its target carries no further hold.
+
+use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
+use crate::arch::{FilterChain, LoopElements};
+use crate::error::Result;
+use crate::spec::Axis;
+
+/// Known releases.
+pub const VERSIONS: &[&str] = &["4.4", "4.5", "4.6"];
+/// Assumed when none is named.
+pub const DEFAULT_VERSION: &str = "4.5";
+
+fn ax(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Roll => "RLL",
+        Axis::Pitch => "PIT",
+        Axis::Yaw => "YAW",
+    }
+}
+
+fn rat(axis: Axis, what: &str) -> String {
+    format!("ATC_RAT_{}_{what}", ax(axis))
+}
+
+fn rate_max_name(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Roll => "ATC_RATE_R_MAX",
+        Axis::Pitch => "ATC_RATE_P_MAX",
+        Axis::Yaw => "ATC_RATE_Y_MAX",
+    }
+}
+
+/// `[K̃_R, K_P, K_I, K_D]` as ArduPilot parameters.
+pub fn gain_map(axis: Axis) -> [String; 4] {
+    [format!("ATC_ANG_{}_P", ax(axis)), rat(axis, "P"), rat(axis, "I"), rat(axis, "D")]
+}
+
+/// The settings of `version` for `axis`, with their `@Range`s.
+pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
+    let [ang, p, i, d] = gain_map(axis);
+    let yaw = axis == Axis::Yaw;
+    let old = version == "4.4";
+    let ang_max = if yaw && old { 6.0 } else { 12.0 };
+    let (p_def, p_range) = if yaw { (0.18, (0.1, Some(2.5))) } else { (0.135, (0.01, Some(0.5))) };
+    let (i_def, i_range) = if yaw { (0.018, (0.01, Some(1.0))) } else { (0.135, (0.01, Some(2.0))) };
+    let (d_def, d_max) = if yaw { (0.0, 0.02) } else { (0.0036, 0.05) };
+    let fltd = if yaw && old { 0.0 } else { 20.0 };
+    let flte = if yaw { 2.5 } else { 0.0 };
+    let (fltt_range, flte_range, fltd_range) = if yaw {
+        ((1.0, Some(50.0)), (0.0, Some(20.0)), (0.0, Some(50.0)))
+    } else {
+        ((0.0, Some(100.0)), (0.0, Some(100.0)), (0.0, Some(100.0)))
+    };
+    vec![
+        setting(&ang, 4.5, "1/s", Role::Gain, (3.0, Some(ang_max))),
+        setting(&p, p_def, "s/rad", Role::Gain, p_range),
+        setting(&i, i_def, "1/rad", Role::Gain, i_range),
+        setting(&d, d_def, "s²/rad", Role::Gain, (0.0, Some(d_max))),
+        setting(&rat(axis, "FF"), 0.0, "s/rad", Role::Loop, (0.0, Some(0.5))),
+        setting(&rat(axis, "FLTT"), 20.0, "Hz", Role::Loop, fltt_range),
+        setting(&rat(axis, "FLTE"), flte, "Hz", Role::Loop, flte_range),
+        setting(&rat(axis, "FLTD"), fltd, "Hz", Role::Loop, fltd_range),
+        setting("INS_GYRO_FILTER", 20.0, "Hz", Role::Loop, (0.0, Some(256.0))),
+        setting("SCHED_LOOP_RATE", 400.0, "Hz", Role::Loop, (50.0, Some(2000.0))),
+        setting("compute_delay_ms", 0.0, "ms", Role::Loop, (0.0, Some(50.0))),
+        setting(rate_max_name(axis), 0.0, "deg/s", Role::Limit, (0.0, Some(1080.0))),
+        setting(&rat(axis, "IMAX"), 0.5, "", Role::Limit, (0.0, Some(1.0))),
+    ]
+}
+
+/// The loop of an ArduPilot profile.
+pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
+    let axis = p.axis;
+    let mut notes = vec!["D acts on the filtered rate error (AC_PID), so it also differentiates the angle loop's target".to_string()];
+    let rate_hz = p.get("SCHED_LOOP_RATE");
+    let lp1 = |hz: f64| FilterChain { lowpass1: (hz > 0.0).then(|| rad(hz)), ..FilterChain::NONE };
+    let mut rate_filter = FilterChain::NONE;
+    if included.gyro_filter {
+        notes.push("gyro filter (INS_GYRO_FILTER): in the model, not added".into());
+    } else {
+        let f = p.get("INS_GYRO_FILTER");
+        if f > 0.0 {
+            rate_filter.lowpass2 = Some(rad(f));
+            notes.push(format!("INS_GYRO_FILTER: 2-pole low-pass at {} Hz on the gyro", crate::fmt_short(f, 4)));
+        }
+    }
+    let (ft, fe, fd) = (p.get(&rat(axis, "FLTT")), p.get(&rat(axis, "FLTE")), p.get(&rat(axis, "FLTD")));
+    for (name, f) in [("FLTT", ft), ("FLTE", fe), ("FLTD", fd)] {
+        if f > 0.0 {
+            notes.push(format!("{}: 1st-order low-pass at {} Hz", rat(axis, name), crate::fmt_short(f, 4)));
+        }
+    }
+    let deriv_filter = if fd > 0.0 {
+        rad(fd)
+    } else {
+        notes.push(format!("{} = 0: unfiltered derivative, modelled as N = 2·SCHED_LOOP_RATE rad/s", rat(axis, "FLTD")));
+        2.0 * rate_hz
+    };
+    let compute = p.get("compute_delay_ms") * 1e-3;
+    let extra_delay = if included.sampling {
+        notes.push("loop hold and computation delay: in the model's delay, not added".into());
+        0.0
+    } else {
+        notes.push(format!(
+            "loop at {} Hz: hold (half a sample) + computation = {} ms added to the delay",
+            crate::fmt_short(rate_hz, 4),
+            crate::fmt_short((0.5 / rate_hz + compute) * 1e3, 4)
+        ));
+        0.5 / rate_hz + compute
+    };
+    if p.get(&rat(axis, "FF")) != 0.0 {
+        notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rat(axis, "FF")));
+    }
+    let rmax = p.get(rate_max_name(axis));
+    Ok(LoopModel {
+        elements: LoopElements { rate_filter, target_filter: lp1(ft), error_filter: lp1(fe), d_on_error: true },
+        deriv_filter,
+        extra_delay,
+        rate_hz,
+        rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
+        integrator_limit: Some(p.get(&rat(axis, "IMAX"))),
+        notes,
+    })
+}

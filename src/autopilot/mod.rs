@@ -1,0 +1,422 @@
+//! Autopilot profiles: the fixed elements of PX4's and ArduPilot's attitude and rate loops
+//! (filters, loop rates, where the D term acts, limits), the mapping between attune's cascade
+//! gains and the autopilots' parameters, and their documented ranges.
+//!
+//! A [`Profile`] starts from one release's defaults, takes the vehicle's own values from a
+//! parameter file ([`Profile::apply`]) and the user's overrides ([`Profile::set`]), and records
+//! where every value came from. [`Profile::loop_model`] turns it into the law's
+//! [`LoopElements`], the D filter and the delay that sampling adds; [`Profile::export`] turns
+//! gains into parameters, clamped to the documented ranges. The sources behind every element
+//! and default are cited in [`px4`], [`ardupilot`] and `docs/autopilots.md`.
+
+pub mod ardupilot;
+pub mod params;
+pub mod px4;
+
+use crate::arch::{Arch, Gains, LoopElements};
+use crate::error::{Error, Result};
+use crate::spec::Axis;
+pub use params::{ParamFile, ParamFormat};
+
+/// Which autopilot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Autopilot {
+    /// PX4 (`mc_att_control`, `mc_rate_control`).
+    Px4,
+    /// ArduPilot Copter (`AC_AttitudeControl`, `AC_PID`).
+    ArduPilot,
+}
+
+impl Autopilot {
+    /// `px4` or `ardupilot`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => "px4",
+            Autopilot::ArduPilot => "ardupilot",
+        }
+    }
+    /// The releases whose defaults the profile knows, oldest first.
+    pub fn versions(self) -> &'static [&'static str] {
+        match self {
+            Autopilot::Px4 => px4::VERSIONS,
+            Autopilot::ArduPilot => ardupilot::VERSIONS,
+        }
+    }
+    /// The release assumed when none is named.
+    pub fn default_version(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => px4::DEFAULT_VERSION,
+            Autopilot::ArduPilot => ardupilot::DEFAULT_VERSION,
+        }
+    }
+    /// The display name (`PX4`, `ArduPilot`).
+    pub fn display(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => "PX4",
+            Autopilot::ArduPilot => "ArduPilot",
+        }
+    }
+}
+
+/// `px4`, `px4@1.14`, `ardupilot@4.5`: an autopilot and the release whose defaults apply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProfileSpec {
+    /// The autopilot.
+    pub autopilot: Autopilot,
+    /// The release (one of [`Autopilot::versions`]).
+    pub version: &'static str,
+    /// True when the release was named (otherwise the default was assumed).
+    pub version_given: bool,
+}
+
+impl ProfileSpec {
+    /// Parses `NAME[@VERSION]`.
+    pub fn parse(s: &str) -> Result<ProfileSpec> {
+        let (name, ver) = match s.split_once('@') {
+            Some((n, v)) => (n, Some(v)),
+            None => (s, None),
+        };
+        let autopilot = match name.to_ascii_lowercase().as_str() {
+            "px4" => Autopilot::Px4,
+            "ardupilot" | "arducopter" => Autopilot::ArduPilot,
+            other => {
+                return Err(Error::InvalidArgument(format!("unknown autopilot `{other}` (use px4 or ardupilot)")));
+            }
+        };
+        let known = autopilot.versions();
+        let version = match ver {
+            None => autopilot.default_version(),
+            Some(v) => {
+                let v = v.trim_start_matches('v');
+                *known.iter().find(|k| **k == v).ok_or_else(|| {
+                    Error::InvalidArgument(format!(
+                        "{} release `{v}` is not known; known: {}",
+                        autopilot.display(),
+                        known.join(", ")
+                    ))
+                })?
+            }
+        };
+        Ok(ProfileSpec { autopilot, version, version_given: ver.is_some() })
+    }
+}
+
+/// Where a profile's value came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// The release's default.
+    Default,
+    /// The vehicle's parameter file.
+    Params,
+    /// The user's `--set`.
+    Override,
+}
+
+impl Source {
+    /// `default`, `params` or `set`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Default => "default",
+            Source::Params => "params",
+            Source::Override => "set",
+        }
+    }
+}
+
+/// What a setting is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// One of the four tuned gains, or a parameter that scales them (PX4's `MC_*RATE_K`).
+    Gain,
+    /// A fixed element of the loop (a filter, a rate, a delay).
+    Loop,
+    /// A limit of the nonlinear loop (rate and integrator limits).
+    Limit,
+}
+
+/// One value of a profile.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The autopilot's parameter name (lower case for attune's own settings, such as
+    /// `compute_delay_ms`).
+    pub name: String,
+    /// Its value, in the autopilot's unit.
+    pub value: f64,
+    /// The unit.
+    pub unit: &'static str,
+    /// Where the value came from.
+    pub source: Source,
+    /// What it is for.
+    pub role: Role,
+    /// The documented range `[lo, hi]` (`None`: unbounded above).
+    pub range: (f64, Option<f64>),
+}
+
+/// Which of the profile's elements the model's response already contains (a model identified
+/// from the autopilot's own logged, filtered gyro and its stamped torque setpoint contains the
+/// gyro filters and the sampling delay).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Included {
+    /// The gyro filters (the model's output is the filtered rate).
+    pub gyro_filter: bool,
+    /// The hold and computation delay (the model's delay contains them).
+    pub sampling: bool,
+}
+
+/// The loop a profile describes, ready for [`crate::arch::ControlLaw::with_elements`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopModel {
+    /// The filters and where D acts.
+    pub elements: LoopElements,
+    /// The D-term filter `N` (rad/s).
+    pub deriv_filter: f64,
+    /// The delay sampling adds to the plant (s): half a sample of the rate loop's hold plus the
+    /// computation delay.
+    pub extra_delay: f64,
+    /// The rate loop's rate (Hz).
+    pub rate_hz: f64,
+    /// The limit on the rate setpoint (rad/s), if any.
+    pub rate_limit: Option<f64>,
+    /// The limit on the integrator's contribution to the output (normalised units), if any.
+    pub integrator_limit: Option<f64>,
+    /// How each element was modelled, for the report.
+    pub notes: Vec<String>,
+}
+
+/// One exported parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportParam {
+    /// Name.
+    pub name: String,
+    /// The value written.
+    pub value: f64,
+    /// The value before clamping to the documented range, when it was clamped.
+    pub clamped_from: Option<f64>,
+    /// The documented range.
+    pub range: (f64, Option<f64>),
+}
+
+/// Gains as parameters, and the gains that will fly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Export {
+    /// The parameters, in the autopilot's units.
+    pub params: Vec<ExportParam>,
+    /// The gains the parameters give, in the model's units (clamped and rounded as written).
+    pub flown: Gains,
+}
+
+impl Export {
+    /// True when some value was clamped.
+    pub fn clamped(&self) -> bool {
+        self.params.iter().any(|p| p.clamped_from.is_some())
+    }
+}
+
+/// A profile: an autopilot release's settings for one axis, with the vehicle's values and
+/// the user's overrides applied.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// Which autopilot and release.
+    pub spec: ProfileSpec,
+    /// The axis.
+    pub axis: Axis,
+    settings: Vec<Setting>,
+}
+
+impl Profile {
+    /// The release's defaults for `axis`.
+    pub fn new(spec: ProfileSpec, axis: Axis) -> Profile {
+        let settings = match spec.autopilot {
+            Autopilot::Px4 => px4::settings(spec.version, axis),
+            Autopilot::ArduPilot => ardupilot::settings(spec.version, axis),
+        };
+        Profile { spec, axis, settings }
+    }
+
+    /// Every setting.
+    pub fn settings(&self) -> &[Setting] {
+        &self.settings
+    }
+
+    /// A setting's value (every name the profile's own code asks for exists).
+    pub fn get(&self, name: &str) -> f64 {
+        self.settings.iter().find(|s| s.name == name).map(|s| s.value).unwrap_or_else(|| panic!("profile has {name}"))
+    }
+
+    /// Takes the vehicle's values from a parameter file. Returns the names the profile needs
+    /// but the file lacks (they keep their defaults).
+    pub fn apply(&mut self, params: &ParamFile) -> Vec<String> {
+        let mut missing = Vec::new();
+        for s in &mut self.settings {
+            if s.name.chars().next().is_some_and(|c| c.is_ascii_lowercase()) {
+                continue; // attune's own settings are not autopilot parameters
+            }
+            match params.get(&s.name) {
+                Some(v) => {
+                    s.value = v;
+                    s.source = Source::Params;
+                }
+                None => missing.push(s.name.clone()),
+            }
+        }
+        missing
+    }
+
+    /// Overrides one setting (`--set NAME=VALUE`).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+        let known: Vec<String> = self.settings.iter().map(|s| s.name.clone()).collect();
+        let s = self.settings.iter_mut().find(|s| s.name == name).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "`{name}` is not a setting of the {} {} profile for {}; known: {}",
+                self.spec.autopilot.display(),
+                self.spec.version,
+                self.axis.name(),
+                known.join(", ")
+            ))
+        })?;
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(Error::InvalidArgument(format!("{name} = {value} must be finite and >= 0")));
+        }
+        s.value = value;
+        s.source = Source::Override;
+        Ok(())
+    }
+
+    /// The loop the profile describes; `included` names what the model already contains.
+    pub fn loop_model(&self, included: Included) -> Result<LoopModel> {
+        for s in &self.settings {
+            if s.value < s.range.0 || s.range.1.is_some_and(|hi| s.value > hi) {
+                if s.role != Role::Gain {
+                    return Err(Error::InvalidArgument(format!(
+                        "{} = {} {} is outside its documented range {}",
+                        s.name,
+                        crate::fmt_short(s.value, 6),
+                        s.unit,
+                        range_text(s.range)
+                    )));
+                }
+            }
+        }
+        match self.spec.autopilot {
+            Autopilot::Px4 => px4::loop_model(self, included),
+            Autopilot::ArduPilot => ardupilot::loop_model(self, included),
+        }
+    }
+
+    /// The parameters of `gains` (model units; `nm_per_unit` converts a torque-input model's
+    /// gains to the autopilot's normalised output), clamped to the documented ranges.
+    pub fn export(&self, gains: &Gains, nm_per_unit: f64) -> Result<Export> {
+        if gains.arch != Arch::Cascade {
+            return Err(Error::InvalidArgument(format!(
+                "the PI-like law has no {} equivalent (its rate loop has no integral of the attitude error and no \
+                 K_wI); only the cascade can be exported",
+                self.spec.autopilot.display()
+            )));
+        }
+        if !(nm_per_unit.is_finite() && nm_per_unit > 0.0) {
+            return Err(Error::InvalidArgument(format!("torque per unit command {nm_per_unit} must be > 0")));
+        }
+        let map = self.gain_map();
+        let [kp, ki, kd, kr] = gains.values;
+        let model = [kr, kp / nm_per_unit, ki / nm_per_unit, kd / nm_per_unit];
+        let mut params = Vec::new();
+        let mut flown = [0.0; 4];
+        for (k, name) in map.iter().enumerate() {
+            let range = self.range_of(name);
+            let v = params::as_written(model[k]);
+            let c = v.max(range.0).min(range.1.unwrap_or(f64::INFINITY));
+            let c = params::as_written(c);
+            params.push(ExportParam { name: name.clone(), value: c, clamped_from: (c != v).then_some(v), range });
+            flown[k] = c;
+        }
+        for (name, v) in self.fixed_params() {
+            params.push(ExportParam { name, value: v, clamped_from: None, range: (v, Some(v)) });
+        }
+        let [kr, kp, ki, kd] = flown;
+        let flown = Gains::new(Arch::Cascade, [kp * nm_per_unit, ki * nm_per_unit, kd * nm_per_unit, kr])?;
+        Ok(Export { params, flown })
+    }
+
+    /// The vehicle's gains from its parameter file, in model units; the names that were
+    /// missing (their defaults are used) come second.
+    pub fn vehicle_gains(&self, params: &ParamFile, nm_per_unit: f64) -> Result<(Gains, Vec<String>)> {
+        let mut missing = Vec::new();
+        let mut val = |name: &str| match params.get(name) {
+            Some(v) => v,
+            None => {
+                missing.push(name.to_string());
+                self.get(name)
+            }
+        };
+        let map = self.gain_map();
+        let v: Vec<f64> = map.iter().map(|n| val(n)).collect();
+        let scale = match self.spec.autopilot {
+            Autopilot::Px4 => val(&px4::rate_name(self.axis, "K")),
+            Autopilot::ArduPilot => 1.0,
+        };
+        let (kr, kp, ki, kd) = (v[0], v[1] * scale, v[2] * scale, v[3] * scale);
+        let g = Gains::new(Arch::Cascade, [kp * nm_per_unit, ki * nm_per_unit, kd * nm_per_unit, kr])?;
+        Ok((g, missing))
+    }
+
+    /// The documented ranges of `[K_P, K_I, K_D, K̃_R]` (the order of the cascade's gains) in
+    /// the model's units.
+    pub fn gain_ranges(&self, nm_per_unit: f64) -> [(f64, Option<f64>); 4] {
+        let [kr, kp, ki, kd] = self.gain_map().map(|n| self.range_of(&n));
+        let torque = |r: (f64, Option<f64>)| (r.0 * nm_per_unit, r.1.map(|h| h * nm_per_unit));
+        [torque(kp), torque(ki), torque(kd), kr]
+    }
+
+    /// The parameter names of `[K̃_R, K_P, K_I, K_D]`.
+    pub fn gain_map(&self) -> [String; 4] {
+        match self.spec.autopilot {
+            Autopilot::Px4 => px4::gain_map(self.axis),
+            Autopilot::ArduPilot => ardupilot::gain_map(self.axis),
+        }
+    }
+
+    /// Parameters an export writes with a fixed value (PX4's `MC_*RATE_K = 1`).
+    fn fixed_params(&self) -> Vec<(String, f64)> {
+        match self.spec.autopilot {
+            Autopilot::Px4 => vec![(px4::rate_name(self.axis, "K"), 1.0)],
+            Autopilot::ArduPilot => Vec::new(),
+        }
+    }
+
+    fn range_of(&self, name: &str) -> (f64, Option<f64>) {
+        self.settings.iter().find(|s| s.name == name).map_or((0.0, None), |s| s.range)
+    }
+
+    /// Header lines for an exported file and the report: release, assumptions, sources.
+    pub fn describe(&self) -> Vec<String> {
+        let mut out = vec![format!(
+            "{} parameters as of release {}{}; the loop was modelled with:",
+            self.spec.autopilot.display(),
+            self.spec.version,
+            if self.spec.version_given { "" } else { " (assumed: name it with --autopilot NAME@VERSION)" }
+        )];
+        for s in self.settings.iter().filter(|s| s.role != Role::Gain) {
+            let unit = if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) };
+            out.push(format!("  {} = {}{unit} ({})", s.name, crate::fmt_short(s.value, 6), s.source.name()));
+        }
+        out
+    }
+}
+
+/// `[lo, hi]` or `[lo, ∞)`.
+pub fn range_text(r: (f64, Option<f64>)) -> String {
+    match r.1 {
+        Some(hi) => format!("[{}, {}]", crate::fmt_short(r.0, 6), crate::fmt_short(hi, 6)),
+        None => format!("[{}, inf)", crate::fmt_short(r.0, 6)),
+    }
+}
+
+/// `2π f`.
+pub(crate) fn rad(hz: f64) -> f64 {
+    2.0 * std::f64::consts::PI * hz
+}
+
+/// A setting with the release's default.
+pub(crate) fn setting(name: &str, value: f64, unit: &'static str, role: Role, range: (f64, Option<f64>)) -> Setting {
+    Setting { name: name.to_string(), value, unit, source: Source::Default, role, range }
+}

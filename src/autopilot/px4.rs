@@ -1,0 +1,179 @@
+//! PX4's multicopter attitude and rate loops (one axis).
+//!
+//! Read from PX4-Autopilot (see `docs/autopilots.md` §1 for the line-by-line account):
+//! * `src/modules/mc_att_control/AttitudeControl/AttitudeControl.cpp`: `ω_sp = MC_*_P · e`
+//!   (for a small yaw error the yaw rate setpoint is exactly `MC_YAW_P · ψ_e`), saturated at
+//!   `MC_*RATE_MAX` (`mc_att_control_main.cpp`, degrees per second);
+//! * `src/lib/rate_control/rate_control.cpp`: `τ = K P e + I − K D α_f + FF ω_sp` with
+//!   `e = ω_sp − ω_f`, the D term on the measured, filtered rate derivative `α_f`, the
+//!   integrator clamped at `MC_*R_INT_LIM` (normalised torque), `K = MC_*RATE_K`;
+//! * `src/modules/sensors/vehicle_angular_velocity/VehicleAngularVelocity.cpp`: the gyro passes
+//!   the static notches `IMU_GYRO_NF0/NF1` and the second-order Butterworth low-pass
+//!   `IMU_GYRO_CUTOFF`; the derivative of that filtered rate passes the first-order
+//!   `AlphaFilter` at `IMU_DGYRO_CUTOFF` (its help text says second order; the class is first
+//!   order); the rate loop runs on every publication, at `IMU_GYRO_RATEMAX`;
+//! * parameter metadata (`mc_rate_control_params.c`/`.yaml`, `mc_att_control_params.c`,
+//!   `imu_gyro_parameters.c`): the defaults and ranges below.
+//!
+//! Defaults that changed between releases: `IMU_DGYRO_CUTOFF` 30 → 20 Hz (PR #24981) and
+//! `MC_ROLL_P`/`MC_PITCH_P` 6.5 → 4.0 (PR #24968), both merged June 2025 and assigned to 1.16
+//! from their dates (an inference: the code index has no release tags).
+//!
+//! How the loop is modelled:
+//! * the gyro filters are on the measured rate, in the P, I and D paths;
+//! * the rate loop's zero-order hold is half a sample of delay, `1/(2·IMU_GYRO_RATEMAX)`, plus
+//!   the computation delay `compute_delay_ms` (default 0: the model's delay should hold the
+//!   latency from gyro sample to motor command); the error of this approximation against the
+//!   exact sampled loop is measured in `tests/autopilot_profiles.rs` and `docs/autopilots.md`;
+//! * the attitude loop runs at the estimator's rate, taken as `IMU_INTEG_RATE` (an assumption,
+//!   not verified in the code); its hold is half a sample of delay on the rate target, as a
+//!   first-order Padé approximant;
+//! * `IMU_DGYRO_CUTOFF = 0` disables the D filter: the derivative is then the unfiltered
+//!   difference, modelled as `N = 2·IMU_GYRO_RATEMAX` rad/s (the first-order filter with the
+//!   backward difference's low-frequency phase lag of half a sample);
+//! * `MC_*RATE_FF` multiplies the rate setpoint outside the feedback loop: it changes the
+//!   reference response only, and is not modelled.
+
+use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
+use crate::arch::{FilterChain, LoopElements, Notch};
+use crate::error::Result;
+use crate::spec::Axis;
+
+/// Known releases.
+pub const VERSIONS: &[&str] = &["1.13", "1.14", "1.15", "1.16"];
+/// Assumed when none is named.
+pub const DEFAULT_VERSION: &str = "1.15";
+
+fn ax(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Roll => "ROLL",
+        Axis::Pitch => "PITCH",
+        Axis::Yaw => "YAW",
+    }
+}
+
+/// `MC_<AXIS>RATE_<what>`.
+pub fn rate_name(axis: Axis, what: &str) -> String {
+    format!("MC_{}RATE_{what}", ax(axis))
+}
+
+fn int_lim_name(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Roll => "MC_RR_INT_LIM",
+        Axis::Pitch => "MC_PR_INT_LIM",
+        Axis::Yaw => "MC_YR_INT_LIM",
+    }
+}
+
+/// `[K̃_R, K_P, K_I, K_D]` as PX4 parameters.
+pub fn gain_map(axis: Axis) -> [String; 4] {
+    [format!("MC_{}_P", ax(axis)), rate_name(axis, "P"), rate_name(axis, "I"), rate_name(axis, "D")]
+}
+
+/// The settings of `version` for `axis`, with their metadata ranges.
+pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
+    let new = version == "1.16";
+    let [att, p, i, d] = gain_map(axis);
+    let yaw = axis == Axis::Yaw;
+    let (att_def, att_max) = if yaw { (2.8, 5.0) } else if new { (4.0, 12.0) } else { (6.5, 12.0) };
+    let (p_def, p_range) = match axis {
+        Axis::Roll => (0.15, (0.01, Some(0.5))),
+        Axis::Pitch => (0.15, (0.01, Some(0.6))),
+        Axis::Yaw => (0.2, (0.0, Some(0.6))),
+    };
+    let (i_def, d_def) = if yaw { (0.1, 0.0) } else { (0.2, 0.003) };
+    let d_max = if axis == Axis::Roll { Some(0.01) } else { None };
+    let rate_max = if yaw { 200.0 } else { 220.0 };
+    vec![
+        setting(&att, att_def, "1/s", Role::Gain, (0.0, Some(att_max))),
+        setting(&p, p_def, "1/(rad/s)", Role::Gain, p_range),
+        setting(&i, i_def, "1/rad", Role::Gain, (0.0, None)),
+        setting(&d, d_def, "1/(rad/s²)", Role::Gain, (0.0, d_max)),
+        setting(&rate_name(axis, "K"), 1.0, "", Role::Gain, (0.01, Some(5.0))),
+        setting(&rate_name(axis, "FF"), 0.0, "1/(rad/s)", Role::Loop, (0.0, None)),
+        setting("IMU_GYRO_CUTOFF", 40.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
+        setting("IMU_DGYRO_CUTOFF", if new { 20.0 } else { 30.0 }, "Hz", Role::Loop, (0.0, Some(1000.0))),
+        setting("IMU_GYRO_NF0_FRQ", 0.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
+        setting("IMU_GYRO_NF0_BW", 20.0, "Hz", Role::Loop, (0.0, Some(100.0))),
+        setting("IMU_GYRO_NF1_FRQ", 0.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
+        setting("IMU_GYRO_NF1_BW", 20.0, "Hz", Role::Loop, (0.0, Some(100.0))),
+        setting("IMU_GYRO_RATEMAX", 400.0, "Hz", Role::Loop, (50.0, Some(10000.0))),
+        setting("IMU_INTEG_RATE", 200.0, "Hz", Role::Loop, (50.0, Some(1000.0))),
+        setting("compute_delay_ms", 0.0, "ms", Role::Loop, (0.0, Some(50.0))),
+        setting(&rate_name(axis, "MAX"), rate_max, "deg/s", Role::Limit, (0.0, Some(1800.0))),
+        setting(int_lim_name(axis), 0.3, "", Role::Limit, (0.0, None)),
+    ]
+}
+
+/// The loop of a PX4 profile.
+pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
+    let axis = p.axis;
+    let mut notes = Vec::new();
+    let rate_hz = p.get("IMU_GYRO_RATEMAX");
+    let mut rate_filter = FilterChain::NONE;
+    if included.gyro_filter {
+        notes.push("gyro filters (IMU_GYRO_CUTOFF, notches): in the model, not added".into());
+    } else {
+        let f = p.get("IMU_GYRO_CUTOFF");
+        if f > 0.0 {
+            rate_filter.lowpass2 = Some(rad(f));
+            notes.push(format!("IMU_GYRO_CUTOFF: 2nd-order Butterworth at {} Hz on the measured rate", crate::fmt_short(f, 4)));
+        }
+        for (k, n) in ["NF0", "NF1"].iter().enumerate() {
+            let (f0, bw) = (p.get(&format!("IMU_GYRO_{n}_FRQ")), p.get(&format!("IMU_GYRO_{n}_BW")));
+            if f0 > 0.0 && bw > 0.0 {
+                rate_filter.notches[k] = Some(Notch { center: rad(f0), bandwidth: rad(bw) });
+                notes.push(format!(
+                    "IMU_GYRO_{n}: notch at {} Hz, {} Hz wide",
+                    crate::fmt_short(f0, 4),
+                    crate::fmt_short(bw, 4)
+                ));
+            }
+        }
+    }
+    let fd = p.get("IMU_DGYRO_CUTOFF");
+    let deriv_filter = if fd > 0.0 {
+        notes.push(format!("IMU_DGYRO_CUTOFF: 1st-order low-pass at {} Hz on the D term", crate::fmt_short(fd, 4)));
+        rad(fd)
+    } else {
+        notes.push("IMU_DGYRO_CUTOFF = 0: unfiltered derivative, modelled as N = 2·IMU_GYRO_RATEMAX rad/s".into());
+        2.0 * rate_hz
+    };
+    let att_hz = p.get("IMU_INTEG_RATE");
+    let target_filter = FilterChain { delay: Some(0.5 / att_hz), ..FilterChain::NONE };
+    notes.push(format!(
+        "attitude loop at {} Hz (IMU_INTEG_RATE, assumed): its hold, {} ms, on the rate setpoint",
+        crate::fmt_short(att_hz, 4),
+        crate::fmt_short(500.0 / att_hz, 4)
+    ));
+    let compute = p.get("compute_delay_ms") * 1e-3;
+    let extra_delay = if included.sampling {
+        notes.push("rate-loop hold and computation delay: in the model's delay, not added".into());
+        0.0
+    } else {
+        notes.push(format!(
+            "rate loop at {} Hz: hold (half a sample) + computation = {} ms added to the delay",
+            crate::fmt_short(rate_hz, 4),
+            crate::fmt_short((0.5 / rate_hz + compute) * 1e3, 4)
+        ));
+        0.5 / rate_hz + compute
+    };
+    if p.get(&rate_name(axis, "FF")) != 0.0 {
+        notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rate_name(axis, "FF")));
+    }
+    let k = p.get(&rate_name(axis, "K"));
+    if k != 1.0 {
+        notes.push(format!("{} = {}: the vehicle's rate gains are K times P, I and D", rate_name(axis, "K"), crate::fmt_short(k, 4)));
+    }
+    let rmax = p.get(&rate_name(axis, "MAX"));
+    let ilim = p.get(int_lim_name(axis));
+    Ok(LoopModel {
+        elements: LoopElements { rate_filter, target_filter, ..LoopElements::NONE },
+        deriv_filter,
+        extra_delay,
+        rate_hz,
+        rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
+        integrator_limit: Some(ilim),
+        notes,
+    })
+}

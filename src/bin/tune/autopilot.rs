@@ -1,0 +1,164 @@
+//! `--autopilot`, `--params`, `--set`: validated once into a config, then applied per axis.
+
+use crate::cli::LoopArgs;
+use crate::exit::bad_input;
+use crate::io::read_text;
+use anyhow::Result;
+use attune::autopilot::{Included, LoopModel, ParamFile, Profile, ProfileSpec, Role};
+use attune::spec::Axis;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// The validated autopilot options.
+pub struct Config {
+    pub spec: ProfileSpec,
+    pub params: Option<(PathBuf, ParamFile)>,
+    pub sets: Vec<(String, f64)>,
+}
+
+/// Validates `--autopilot`, reads `--params`, parses `--set` (before any work).
+pub fn config(lp: &LoopArgs) -> Result<Option<Config>> {
+    let Some(name) = &lp.autopilot else { return Ok(None) };
+    let spec = ProfileSpec::parse(name).map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+    let params = match &lp.params {
+        Some(p) => {
+            let text = read_text(p)?;
+            let f = ParamFile::parse(&text).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            for w in &f.warnings {
+                eprintln!("warning: {}: {w}", p.display());
+            }
+            Some((p.clone(), f))
+        }
+        None => None,
+    };
+    let mut sets = Vec::new();
+    for item in lp.set.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+        let (n, v) = item
+            .split_once('=')
+            .ok_or_else(|| bad_input(format!("--set `{item}`: expected NAME=VALUE, e.g. --set IMU_DGYRO_CUTOFF=20")))?;
+        let v: f64 = v.trim().parse().map_err(|_| bad_input(format!("--set {n}: `{v}` is not a number")))?;
+        sets.push((n.trim().to_string(), v));
+    }
+    Ok(Some(Config { spec, params, sets }))
+}
+
+/// A profile applied to one axis of one model.
+pub struct Applied {
+    pub profile: Profile,
+    pub lm: LoopModel,
+    /// Parameters the profile needs that the --params file lacks (defaults used).
+    pub missing: Vec<String>,
+    pub params_file: Option<PathBuf>,
+    /// The vehicle's values (an export writes only the parameters that differ).
+    pub vehicle: Option<std::collections::BTreeMap<String, f64>>,
+}
+
+impl Config {
+    /// The profile for `axis` of the model at `model_path`, with the model's `includes`.
+    pub fn apply(&self, axis: Option<Axis>, included: Included, model_path: &Path) -> Result<Applied> {
+        let axis = axis.ok_or_else(|| {
+            bad_input(format!(
+                "--autopilot: the axis of {} is unknown (its parameters differ per axis): give --axis or set axis in the model file",
+                model_path.display()
+            ))
+        })?;
+        let mut profile = Profile::new(self.spec, axis);
+        let missing = match &self.params {
+            Some((_, f)) => profile.apply(f),
+            None => Vec::new(),
+        };
+        for (n, v) in &self.sets {
+            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {e}")))?;
+        }
+        let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+        Ok(Applied {
+            profile,
+            lm,
+            missing,
+            params_file: self.params.as_ref().map(|p| p.0.clone()),
+            vehicle: self.params.as_ref().map(|p| p.1.values.clone()),
+        })
+    }
+}
+
+impl Applied {
+    /// Narrows the default search bounds of the gains the user did not bound or fix to the
+    /// autopilot's documented ranges, so that an export does not have to clamp.
+    pub fn bound_gains(&mut self, bounds: &mut [(f64, f64); 4], fixed: &[Option<f64>; 4], nm_per_unit: f64) {
+        let def = attune::tuning::param::DEFAULT_BOUNDS;
+        let names = ["kp", "ki", "kd", "kr"];
+        let mut narrowed = Vec::new();
+        for (i, (lo, hi)) in self.profile.gain_ranges(nm_per_unit).into_iter().enumerate() {
+            if bounds[i] != def || fixed[i].is_some() {
+                continue;
+            }
+            let b = (lo.max(def.0), hi.unwrap_or(def.1).min(def.1));
+            if b != def {
+                bounds[i] = b;
+                narrowed.push(format!(
+                    "{} in [{}, {}]",
+                    names[i],
+                    attune::fmt_short(b.0, 4),
+                    if b.1 >= def.1 { "inf".to_string() } else { attune::fmt_short(b.1, 4) }
+                ));
+            }
+        }
+        if !narrowed.is_empty() {
+            self.lm.notes.push(format!("gains searched within the documented ranges: {}", narrowed.join(", ")));
+        }
+    }
+
+    /// The report's `autopilot` lines and JSON object.
+    pub fn section(&self) -> crate::report::AutopilotSection {
+        crate::report::AutopilotSection { lines: self.notes(), json: self.json() }
+    }
+
+    /// Report lines: the release, how each element is modelled, the defaults used for missing
+    /// parameters.
+    pub fn notes(&self) -> Vec<String> {
+        let p = &self.profile;
+        let mut out = vec![format!(
+            "{} {} loop ({}), {} axis",
+            p.spec.autopilot.display(),
+            p.spec.version,
+            if p.spec.version_given { "named" } else { "assumed; name it with --autopilot NAME@VERSION" },
+            p.axis.name()
+        )];
+        out.extend(self.lm.notes.iter().cloned());
+        if !self.missing.is_empty() {
+            out.push(format!(
+                "not in {}, release default used: {}",
+                self.params_file.as_ref().map_or("the parameter file".into(), |f| f.display().to_string()),
+                self.missing.join(", ")
+            ));
+        }
+        out
+    }
+
+    /// The JSON `autopilot` object of a report.
+    pub fn json(&self) -> Value {
+        let p = &self.profile;
+        let settings: Vec<Value> = p
+            .settings()
+            .iter()
+            .map(|s| {
+                json!({
+                    "name": s.name, "value": s.value, "unit": s.unit, "source": s.source.name(),
+                    "role": match s.role { Role::Gain => "gain", Role::Loop => "loop", Role::Limit => "limit" },
+                })
+            })
+            .collect();
+        json!({
+            "name": p.spec.autopilot.name(),
+            "version": p.spec.version,
+            "version_assumed": !p.spec.version_given,
+            "axis": p.axis.name(),
+            "deriv_filter_rad_s": self.lm.deriv_filter,
+            "added_delay_s": self.lm.extra_delay,
+            "rate_hz": self.lm.rate_hz,
+            "settings": settings,
+            "missing": self.missing,
+            "notes": self.lm.notes,
+        })
+    }
+}

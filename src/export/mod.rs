@@ -1,3 +1,0 @@
-//! Autopilot parameter files from tuned gains.
-
-pub mod px4;
