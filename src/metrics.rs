@@ -64,14 +64,20 @@ pub struct Metrics {
     pub disk_alpha: Option<f64>,
     /// Frequency where the disk margin is attained (rad/s).
     pub disk_rad_s: Option<f64>,
+    /// The disk margin of the loop broken at the plant input (the actuator):
+    /// `α_u = 1/‖S_u − 1/2‖∞` with `S_u = 1/Δ`, `Δ = 1 − K y` the return difference there. Motor
+    /// effectiveness (battery, props) varies at this point; the cascade's inner rate loop can be
+    /// fragile here while the angle-output margins look generous.
+    pub input_disk_alpha: Option<f64>,
+    /// Frequency where the actuator-side disk margin is attained (rad/s).
+    pub input_disk_rad_s: Option<f64>,
 }
 
 impl Metrics {
     /// The disk margin's equivalent gain margin, in dB: the gain may rise or fall by this
     /// factor (`(1 + α/2)/(1 − α/2)`, infinite for α ≥ 2).
     pub fn disk_gain_margin_db(&self) -> Option<f64> {
-        self.disk_alpha
-            .map(|a| if a >= 2.0 { f64::INFINITY } else { 20.0 * ((1.0 + a / 2.0) / (1.0 - a / 2.0)).log10() })
+        self.disk_alpha.map(disk_gain_db)
     }
 
     /// The disk margin's equivalent phase margin, in degrees (`2 atan(α/2)`).
@@ -91,8 +97,24 @@ impl Metrics {
             phase_margin_rad_s: None,
             disk_alpha: None,
             disk_rad_s: None,
+            input_disk_alpha: None,
+            input_disk_rad_s: None,
             ..self
         }
+    }
+
+    /// The actuator-side disk margin's equivalent gain margin (dB).
+    pub fn input_disk_gain_margin_db(&self) -> Option<f64> {
+        self.input_disk_alpha.map(disk_gain_db)
+    }
+}
+
+/// `20 log10((2 + α)/(2 − α))` (infinite for α ≥ 2).
+fn disk_gain_db(a: f64) -> f64 {
+    if a >= 2.0 {
+        f64::INFINITY
+    } else {
+        20.0 * ((2.0 + a) / (2.0 - a)).log10()
     }
 }
 
@@ -227,7 +249,26 @@ pub fn metrics(plant: &AxisPlant, law: &ControlLaw, gains: &[f64; 4], lo: f64, h
             vdk = v;
         }
     }
+    // The same at the plant input: |1/Δ − 1/2|.
+    let su = |p: &LoopPoint| (C64::new(1.0, 0.0) / p.delta - 0.5).norm();
+    let (mut ku, mut vu) = (0, 0.0);
+    for (k, p) in pts.iter().enumerate() {
+        if su(p) > vu {
+            vu = su(p);
+            ku = k;
+        }
+    }
+    let (mut wu, mut vuk) = (grid[ku], vu);
+    if ku > 0 && ku + 1 < grid.len() {
+        let (w, v, _) = refine_peak(|w| su(&ev.at(w)), grid[ku], 0.5 * step);
+        if v > vuk {
+            wu = w;
+            vuk = v;
+        }
+    }
     Ok(Metrics {
+        input_disk_alpha: Some(1.0 / vuk),
+        input_disk_rad_s: Some(wu),
         disk_alpha: Some(1.0 / vdk),
         disk_rad_s: Some(wd),
         drb_rad_s: drb,

@@ -259,6 +259,8 @@ pub struct SweepOptions {
     pub pade: usize,
     /// Derivative filter (cascade).
     pub deriv_filter: Option<f64>,
+    /// An autopilot's loop elements (cascade cases only; needs `deriv_filter`).
+    pub elements: Option<crate::arch::LoopElements>,
 }
 
 fn finite(x: f64) -> Option<f64> {
@@ -292,11 +294,12 @@ pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
         status: "error".into(),
         ..Row::default()
     };
-    let law = match crate::arch::ControlLaw::new(case.arch).with_deriv_filter(if case.arch == Arch::Cascade {
-        opts.deriv_filter
-    } else {
-        None
-    }) {
+    let law = match crate::arch::ControlLaw::new(case.arch)
+        .with_deriv_filter(if case.arch == Arch::Cascade { opts.deriv_filter } else { None })
+        .and_then(|l| match opts.elements {
+            Some(e) => l.with_elements(e),
+            None => Ok(l),
+        }) {
         Ok(l) => l,
         Err(e) => {
             row.message = e.to_string();

@@ -69,20 +69,24 @@ fn px4_parameter_file_and_shell_lines() {
     let dir = tempfile::tempdir().unwrap();
     let (params, shell) = (dir.path().join("p.params"), dir.path().join("p.sh"));
     let out = tune()
-        .args(["--arch", "cascade", "--req", "hbw", "--format", "json", "data/pitch.toml", "--emit", "px4"])
+        .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", "--format", "json", "data/pitch.toml"])
+        .args(["--emit", "px4"])
         .arg(&params)
         .arg("--emit")
         .arg("px4-shell")
         .arg(&shell)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0));
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("IMU_DGYRO_CUTOFF") && err.contains("pure derivative"), "{err}");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["autopilot"]["version"], "1.15");
     let g = &v["gains"];
     let text = std::fs::read_to_string(&params).unwrap();
     assert!(text.starts_with('#'));
+    // The header names the release, every loop setting with its source, and the figures.
+    for want in ["PX4 parameters as of release 1.15", "IMU_DGYRO_CUTOFF = 30 Hz (default)", "pitch: J_S", "GM"] {
+        assert!(text.contains(want), "{want} missing in\n{text}");
+    }
     let rows: Vec<Vec<&str>> = text.lines().filter(|l| !l.starts_with('#')).map(|l| l.split('\t').collect()).collect();
     assert_eq!(rows.len(), 5);
     let mut seen = std::collections::HashMap::new();
@@ -105,24 +109,41 @@ fn px4_parameter_file_and_shell_lines() {
 fn export_refuses_what_px4_cannot_take() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("x.params");
+    let px4 = ["--autopilot", "px4"];
     tune()
+        .args(px4)
         .args(["--arch", "pi", "--req", "lbw", "data/pitch.toml", "--emit", "px4"])
         .arg(&f)
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("no PX4 equivalent"));
+        .stderr(predicate::str::contains("no equivalent"));
     tune()
         .args(["--arch", "cascade", "--req", "lbw", "tests/data/pitch_torque_nofactor.toml", "--emit", "px4"])
         .arg(&f)
+        .args(px4)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("torque_nm_per_unit"));
     tune()
         .args(["--arch", "cascade", "--req", "lbw", "tests/data/second_order.toml", "--emit", "px4"])
         .arg(&f)
+        .args(px4)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("--axis"));
+    // Without the autopilot's loop, or for another autopilot, nothing is exported.
+    tune()
+        .args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "--emit", "px4"])
+        .arg(&f)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("give --autopilot px4"));
+    tune()
+        .args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "--autopilot", "px4", "--emit", "ardupilot"])
+        .arg(&f)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("tuned for PX4"));
     assert!(!f.exists());
 }
 
@@ -143,6 +164,8 @@ fn torque_input_gains_are_normalised() {
             "--format",
             "json",
             "tests/data/pitch_torque.toml",
+            "--autopilot",
+            "px4",
             "--emit",
             "px4",
         ])
@@ -179,6 +202,8 @@ fn torque_input_gains_are_normalised() {
                 "json",
                 "--gains",
                 &inline,
+                "--autopilot",
+                "px4",
                 "data/pitch.toml",
             ])
             .output()

@@ -168,7 +168,7 @@ fn an_unstable_dense_member_makes_the_run_infeasible() {
     let run = |force: bool| {
         let mut cmd = tune();
         cmd.args(["--robust", "--arch", "cascade", "--req", "hbw", "--axis", "pitch"]).arg(&m);
-        cmd.arg("-o").arg(&g).args(["--emit", "px4"]).arg(&p);
+        cmd.arg("-o").arg(&g).args(["--autopilot", "px4", "--emit", "px4"]).arg(&p);
         if force {
             cmd.arg("--force");
         }

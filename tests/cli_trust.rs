@@ -23,7 +23,7 @@ fn regression_exit_3_writes_nothing_unless_forced() {
     let dir = tempfile::tempdir().unwrap();
     let (g, p) = (dir.path().join("g.toml"), dir.path().join("v.params"));
     std::fs::write(&g, "previous good gains\n").unwrap();
-    let args = ["--arch", "cascade", "--req", "hbw", "--fix", "kr=200,kp=2", "data/pitch.toml"];
+    let args = ["--arch", "cascade", "--req", "hbw", "--fix", "kr=200,kp=2", "--autopilot", "px4", "data/pitch.toml"];
     let out = tune().args(args).arg("-o").arg(&g).args(["--emit", "px4"]).arg(&p).output().unwrap();
     assert_eq!(out.status.code(), Some(3));
     assert_eq!(std::fs::read_to_string(&g).unwrap(), "previous good gains\n");
@@ -337,14 +337,14 @@ fn regression_an_impossible_export_is_refused_before_tuning() {
     let dir = tempfile::tempdir().unwrap();
     let (g, p) = (dir.path().join("g.toml"), dir.path().join("x.params"));
     let out = tune()
-        .args(["--arch", "pi", "--req", "hbw", "data/pitch.toml", "--emit", "px4"])
+        .args(["--arch", "pi", "--req", "hbw", "--autopilot", "px4", "data/pitch.toml", "--emit", "px4"])
         .arg(&p)
         .arg("-o")
         .arg(&g)
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no PX4 equivalent"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no equivalent"), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.stdout.is_empty() && !g.exists() && !p.exists(), "work was done before the refusal");
 }
 

@@ -236,7 +236,12 @@ pub fn state_space(g: &[f64; 4], n: f64, e: &LoopElements) -> StateSpace {
     let pi = if ki == 0.0 {
         gain(1, 1, &[kp])
     } else {
-        StateSpace::from_parts(DMatrix::zeros(1, 1), unit(), DMatrix::from_element(1, 1, ki), DMatrix::from_element(1, 1, kp))
+        StateSpace::from_parts(
+            DMatrix::zeros(1, 1),
+            unit(),
+            DMatrix::from_element(1, 1, ki),
+            DMatrix::from_element(1, 1, kp),
+        )
     };
     // K_D N s/(s + N) = K_D N − K_D N²/(s + N).
     let dterm = StateSpace::from_parts(
@@ -247,8 +252,9 @@ pub fn state_space(g: &[f64; 4], n: f64, e: &LoopElements) -> StateSpace {
     );
     let link = "the law's blocks connect";
     // [θ_e, q, q̇] → [F_t θ_e, F_q q].
-    let pre = series(&gain(2, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]), &append(&e.target_filter.to_ss(), &e.rate_filter.to_ss()))
-        .expect(link);
+    let pre =
+        series(&gain(2, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]), &append(&e.target_filter.to_ss(), &e.rate_filter.to_ss()))
+            .expect(link);
     // The error path: K̃_R F_t θ_e + F_q q → F_e.
     let err = series(&gain(1, 2, &[kr, 1.0]), &e.error_filter.to_ss()).expect(link);
     let core = if e.d_on_error {
@@ -347,7 +353,11 @@ mod tests {
                         + 2 * f.notches.iter().flatten().count()
                         + f.delay.is_some() as usize
                 };
-                let want = filters(&e.rate_filter) + filters(&e.target_filter) + filters(&e.error_filter) + 1 + (ki != 0.0) as usize;
+                let want = filters(&e.rate_filter)
+                    + filters(&e.target_filter)
+                    + filters(&e.error_filter)
+                    + 1
+                    + (ki != 0.0) as usize;
                 assert_eq!(ss.order(), want);
             }
         }

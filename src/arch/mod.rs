@@ -144,7 +144,9 @@ impl ControlLaw {
             ));
         }
         if self.rate_feedforward {
-            return Err(Error::InvalidArgument("autopilot loop elements are modelled without the rate feed-forward".into()));
+            return Err(Error::InvalidArgument(
+                "autopilot loop elements are modelled without the rate feed-forward".into(),
+            ));
         }
         e.validate()?;
         self.elements = if e.is_none() { None } else { Some(e) };

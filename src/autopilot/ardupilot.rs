@@ -92,7 +92,9 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
 /// The loop of an ArduPilot profile.
 pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     let axis = p.axis;
-    let mut notes = vec!["D acts on the filtered rate error (AC_PID), so it also differentiates the angle loop's target".to_string()];
+    let mut notes = vec![
+        "D acts on the filtered rate error (AC_PID), so it also differentiates the angle loop's target".to_string(),
+    ];
     let rate_hz = p.get("SCHED_LOOP_RATE");
     let lp1 = |hz: f64| FilterChain { lowpass1: (hz > 0.0).then(|| rad(hz)), ..FilterChain::NONE };
     let mut rate_filter = FilterChain::NONE;
@@ -114,7 +116,8 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     let deriv_filter = if fd > 0.0 {
         rad(fd)
     } else {
-        notes.push(format!("{} = 0: unfiltered derivative, modelled as N = 2·SCHED_LOOP_RATE rad/s", rat(axis, "FLTD")));
+        notes
+            .push(format!("{} = 0: unfiltered derivative, modelled as N = 2·SCHED_LOOP_RATE rad/s", rat(axis, "FLTD")));
         2.0 * rate_hz
     };
     let compute = p.get("compute_delay_ms") * 1e-3;
@@ -138,6 +141,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         deriv_filter,
         extra_delay,
         rate_hz,
+        attitude_hz: None,
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(p.get(&rat(axis, "IMAX"))),
         notes,

@@ -175,6 +175,8 @@ pub struct LoopModel {
     pub extra_delay: f64,
     /// The rate loop's rate (Hz).
     pub rate_hz: f64,
+    /// The attitude loop's rate when it runs slower than the rate loop (Hz; PX4).
+    pub attitude_hz: Option<f64>,
     /// The limit on the rate setpoint (rad/s), if any.
     pub rate_limit: Option<f64>,
     /// The limit on the integrator's contribution to the output (normalised units), if any.
@@ -285,16 +287,15 @@ impl Profile {
     /// The loop the profile describes; `included` names what the model already contains.
     pub fn loop_model(&self, included: Included) -> Result<LoopModel> {
         for s in &self.settings {
-            if s.value < s.range.0 || s.range.1.is_some_and(|hi| s.value > hi) {
-                if s.role != Role::Gain {
-                    return Err(Error::InvalidArgument(format!(
-                        "{} = {} {} is outside its documented range {}",
-                        s.name,
-                        crate::fmt_short(s.value, 6),
-                        s.unit,
-                        range_text(s.range)
-                    )));
-                }
+            let outside = s.value < s.range.0 || s.range.1.is_some_and(|hi| s.value > hi);
+            if outside && s.role != Role::Gain {
+                return Err(Error::InvalidArgument(format!(
+                    "{} = {} {} is outside its documented range {}",
+                    s.name,
+                    crate::fmt_short(s.value, 6),
+                    s.unit,
+                    range_text(s.range)
+                )));
             }
         }
         match self.spec.autopilot {
@@ -419,4 +420,67 @@ pub(crate) fn rad(hz: f64) -> f64 {
 /// A setting with the release's default.
 pub(crate) fn setting(name: &str, value: f64, unit: &'static str, role: Role, range: (f64, Option<f64>)) -> Setting {
     Setting { name: name.to_string(), value, unit, source: Source::Default, role, range }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profile_names_and_releases() {
+        let p = ProfileSpec::parse("px4").unwrap();
+        assert_eq!((p.autopilot, p.version, p.version_given), (Autopilot::Px4, "1.15", false));
+        let p = ProfileSpec::parse("PX4@v1.16").unwrap();
+        assert_eq!((p.version, p.version_given), ("1.16", true));
+        assert_eq!(ProfileSpec::parse("ardupilot@4.4").unwrap().autopilot, Autopilot::ArduPilot);
+        for bad in ["betaflight", "px4@2.0", "ardupilot@3.6"] {
+            assert!(ProfileSpec::parse(bad).is_err(), "{bad}");
+        }
+        // Defaults that changed between releases.
+        let dgyro = |v: &str| Profile::new(ProfileSpec::parse(v).unwrap(), Axis::Pitch).get("IMU_DGYRO_CUTOFF");
+        assert_eq!((dgyro("px4@1.15"), dgyro("px4@1.16")), (30.0, 20.0));
+        let yaw_fltd = |v: &str| Profile::new(ProfileSpec::parse(v).unwrap(), Axis::Yaw).get("ATC_RAT_YAW_FLTD");
+        assert_eq!((yaw_fltd("ardupilot@4.4"), yaw_fltd("ardupilot@4.5")), (0.0, 20.0));
+    }
+
+    #[test]
+    fn overrides_params_and_sources() {
+        let mut p = Profile::new(ProfileSpec::parse("px4").unwrap(), Axis::Roll);
+        assert!(p.set("MC_PITCHRATE_P", 0.1).is_err(), "another axis's parameter");
+        assert!(p.set("IMU_GYRO_CUTOFF", -1.0).is_err());
+        p.set("IMU_GYRO_CUTOFF", 60.0).unwrap();
+        let f = ParamFile::parse("IMU_DGYRO_CUTOFF,25\nMC_ROLLRATE_K,2\nMC_ROLLRATE_P,0.1\n").unwrap();
+        let missing = p.apply(&f);
+        assert!(
+            missing.contains(&"IMU_GYRO_RATEMAX".to_string()) && !missing.contains(&"compute_delay_ms".to_string())
+        );
+        let src = |n: &str| p.settings().iter().find(|s| s.name == n).unwrap().source;
+        assert_eq!((src("IMU_DGYRO_CUTOFF"), src("IMU_GYRO_RATEMAX")), (Source::Params, Source::Default));
+        // The vehicle's rate gains are K times P, I, D.
+        let (g, _) = p.vehicle_gains(&f, 1.0).unwrap();
+        assert!((g.values[0] - 0.2).abs() < 1e-15);
+        // A loop setting outside its range is refused.
+        p.set("IMU_GYRO_RATEMAX", 20.0).unwrap();
+        assert!(p.loop_model(Included::default()).unwrap_err().to_string().contains("IMU_GYRO_RATEMAX"));
+    }
+
+    #[test]
+    fn export_clamps_to_the_documented_range_and_converts_torque_units() {
+        let p = Profile::new(ProfileSpec::parse("px4").unwrap(), Axis::Roll);
+        let g = Gains::new(Arch::Cascade, [0.06, 0.024, 0.0024, 14.0]).unwrap();
+        // A torque model with 0.12 N·m per unit: K_P = 0.06 N·m/(rad/s) is 0.5 per unit.
+        let e = p.export(&g, 0.12).unwrap();
+        let get = |n: &str| e.params.iter().find(|x| x.name == n).unwrap().clone();
+        assert_eq!(get("MC_ROLL_P").value, 12.0);
+        assert_eq!(get("MC_ROLL_P").clamped_from, Some(14.0));
+        assert!((get("MC_ROLLRATE_P").value - 0.5).abs() < 1e-12 && get("MC_ROLLRATE_P").clamped_from.is_none());
+        assert!((get("MC_ROLLRATE_D").value - 0.01).abs() < 1e-15, "roll D is capped at 0.01");
+        assert_eq!(get("MC_ROLLRATE_K").value, 1.0);
+        assert!(e.clamped());
+        // The gains that fly, back in model units.
+        assert_eq!(e.flown.values[3], 12.0);
+        assert!((e.flown.values[2] - 0.0012).abs() < 1e-15);
+        let pi = Gains::new(Arch::Pi, [1.0, 1.0, 1.0, 1.0]).unwrap();
+        assert!(p.export(&pi, 1.0).is_err());
+    }
 }

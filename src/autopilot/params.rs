@@ -62,7 +62,10 @@ impl ParamFile {
                 Some(f) if f != this => return Err(at("mixes QGC tab-separated lines with NAME,VALUE lines".into())),
                 _ => {}
             }
-            if name.is_empty() || name.len() > MAX_NAME_LEN || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            if name.is_empty()
+                || name.len() > MAX_NAME_LEN
+                || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
                 return Err(at(format!(
                     "`{name}` is not a parameter name (letters, digits and _, at most {MAX_NAME_LEN} characters)"
                 )));
@@ -146,7 +149,11 @@ mod tests {
 
     #[test]
     fn qgc_and_name_value_files_round_trip() {
-        let params = vec![("MC_PITCH_P".to_string(), 6.5), ("MC_PITCHRATE_D".into(), 0.00263), ("IMU_GYRO_RATEMAX".into(), 400.0)];
+        let params = vec![
+            ("MC_PITCH_P".to_string(), 6.5),
+            ("MC_PITCHRATE_D".into(), 0.00263),
+            ("IMU_GYRO_RATEMAX".into(), 400.0),
+        ];
         let comment = vec!["attune test".to_string()];
         let q = ParamFile::parse(&qgc_file(&params, &comment)).unwrap();
         assert_eq!(q.format, ParamFormat::Qgc);
@@ -159,7 +166,10 @@ mod tests {
         }
         // ArduPilot's parser also takes spaces, tabs and `=`.
         let b = ParamFile::parse("# x\nATC_RAT_PIT_P 0.142\nATC_ANG_PIT_P=12.5\nATC_RAT_PIT_I\t0.287\n").unwrap();
-        assert_eq!((b.get("ATC_RAT_PIT_P"), b.get("ATC_ANG_PIT_P"), b.get("ATC_RAT_PIT_I")), (Some(0.142), Some(12.5), Some(0.287)));
+        assert_eq!(
+            (b.get("ATC_RAT_PIT_P"), b.get("ATC_ANG_PIT_P"), b.get("ATC_RAT_PIT_I")),
+            (Some(0.142), Some(12.5), Some(0.287))
+        );
     }
 
     #[test]

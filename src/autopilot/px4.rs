@@ -75,7 +75,13 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
     let new = version == "1.16";
     let [att, p, i, d] = gain_map(axis);
     let yaw = axis == Axis::Yaw;
-    let (att_def, att_max) = if yaw { (2.8, 5.0) } else if new { (4.0, 12.0) } else { (6.5, 12.0) };
+    let (att_def, att_max) = if yaw {
+        (2.8, 5.0)
+    } else if new {
+        (4.0, 12.0)
+    } else {
+        (6.5, 12.0)
+    };
     let (p_def, p_range) = match axis {
         Axis::Roll => (0.15, (0.01, Some(0.5))),
         Axis::Pitch => (0.15, (0.01, Some(0.6))),
@@ -117,7 +123,10 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         let f = p.get("IMU_GYRO_CUTOFF");
         if f > 0.0 {
             rate_filter.lowpass2 = Some(rad(f));
-            notes.push(format!("IMU_GYRO_CUTOFF: 2nd-order Butterworth at {} Hz on the measured rate", crate::fmt_short(f, 4)));
+            notes.push(format!(
+                "IMU_GYRO_CUTOFF: 2nd-order Butterworth at {} Hz on the measured rate",
+                crate::fmt_short(f, 4)
+            ));
         }
         for (k, n) in ["NF0", "NF1"].iter().enumerate() {
             let (f0, bw) = (p.get(&format!("IMU_GYRO_{n}_FRQ")), p.get(&format!("IMU_GYRO_{n}_BW")));
@@ -163,7 +172,11 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     }
     let k = p.get(&rate_name(axis, "K"));
     if k != 1.0 {
-        notes.push(format!("{} = {}: the vehicle's rate gains are K times P, I and D", rate_name(axis, "K"), crate::fmt_short(k, 4)));
+        notes.push(format!(
+            "{} = {}: the vehicle's rate gains are K times P, I and D",
+            rate_name(axis, "K"),
+            crate::fmt_short(k, 4)
+        ));
     }
     let rmax = p.get(&rate_name(axis, "MAX"));
     let ilim = p.get(int_lim_name(axis));
@@ -172,6 +185,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         deriv_filter,
         extra_delay,
         rate_hz,
+        attitude_hz: Some(att_hz),
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(ilim),
         notes,

@@ -48,7 +48,8 @@ pub fn d2c_zoh(num: &[f64], den: &[f64], ts: f64) -> Result<TransferFunction> {
         )));
     }
     let lead = den[0];
-    let (num, den): (Vec<f64>, Vec<f64>) = (num.iter().map(|x| x / lead).collect(), den.iter().map(|x| x / lead).collect());
+    let (num, den): (Vec<f64>, Vec<f64>) =
+        (num.iter().map(|x| x / lead).collect(), den.iter().map(|x| x / lead).collect());
     let n = poly::degree(&den);
     let feedthrough = if poly::degree(&num) == n { num[0] } else { 0.0 };
     let poles = poly::roots(&den)?;
@@ -98,7 +99,9 @@ pub fn d2c_zoh(num: &[f64], den: &[f64], ts: f64) -> Result<TransferFunction> {
     let real = |v: &[C64], what: &str| -> Result<Vec<f64>> {
         let scale = v.iter().map(|x| x.norm()).fold(0.0, f64::max).max(1e-300);
         if v.iter().any(|x| x.im.abs() > 1e-8 * scale) {
-            return Err(Error::InvalidArgument(format!("the converted {what} is not real (complex poles without their conjugates)")));
+            return Err(Error::InvalidArgument(format!(
+                "the converted {what} is not real (complex poles without their conjugates)"
+            )));
         }
         Ok(v.iter().map(|x| x.re).collect())
     };

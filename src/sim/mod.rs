@@ -17,7 +17,7 @@ pub mod plant;
 pub mod scenario;
 pub mod so3;
 
-pub use law::{Controller, LawGains, Measurement};
+pub use law::{Controller, LawGains, Measurement, SimAutopilot};
 pub use scenario::Scenario;
 
 use crate::error::{Error, Result};
@@ -51,11 +51,21 @@ pub struct SimOptions {
     /// Diagonal inertia for the gyroscopic term `−ω × Jω`, in the model's torque units per
     /// rad/s²; `None` leaves the axes decoupled.
     pub inertia: Option<[f64; 3]>,
+    /// An autopilot's loop (cascade only); `None` is the paper's law.
+    pub autopilot: Option<law::SimAutopilot>,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { dt: 1e-3, duration: 3.0, filter_wn: 20.0, filter_xi: 1.0, saturation: Some(1.0), inertia: None }
+        SimOptions {
+            dt: 1e-3,
+            duration: 3.0,
+            filter_wn: 20.0,
+            filter_xi: 1.0,
+            saturation: Some(1.0),
+            inertia: None,
+            autopilot: None,
+        }
     }
 }
 
@@ -116,6 +126,9 @@ pub struct SimResult {
     pub settling_time_s: Option<f64>,
     /// Fraction of steps with a saturated torque.
     pub saturated_fraction: f64,
+    /// Fraction of steps whose rate setpoint the autopilot's rate limit clipped (0 without an
+    /// autopilot loop).
+    pub rate_limited_fraction: f64,
     /// When the state became non-finite or the body rate exceeded [`DIVERGED_RATE`], the time
     /// (s): the simulation stops there and the design does not fly.
     pub diverged_at_s: Option<f64>,
@@ -241,6 +254,18 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         }
     };
     let mut ctrl = Controller::new(gains, h, opts.saturation);
+    if let Some(ap) = &opts.autopilot {
+        if !matches!(gains, LawGains::Cascade { .. }) {
+            return Err(Error::InvalidArgument("an autopilot loop runs the cascade law".into()));
+        }
+        for e in &ap.elements {
+            e.validate()?;
+        }
+        if ap.deriv_filter.iter().any(|&n| !(n.is_finite() && n > 0.0)) {
+            return Err(Error::InvalidArgument("the autopilot's D filter must be finite and > 0".into()));
+        }
+        ctrl = ctrl.with_autopilot(ap.clone());
+    }
     let mut filt = ReferenceFilter::new(opts.filter_wn, opts.filter_xi);
     let mut r = Matrix3::<f64>::identity();
     let mut wg = Vector3::<f64>::zeros();
@@ -248,6 +273,7 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
     let mut samples = Vec::with_capacity(steps);
     let (mut max_orth, mut max_det) = (0.0f64, 0.0f64);
     let mut saturated_steps = 0usize;
+    let mut limited_steps = 0usize;
     let mut diverged_at = None;
     for k in 0..steps {
         let t = k as f64 * h;
@@ -258,6 +284,9 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         let (tau, sat) = ctrl.torque(&Measurement { r: &r, w: &w, w_dot: &w_dot, r_d: &filt.r, w_d: &filt.w });
         if sat {
             saturated_steps += 1;
+        }
+        if ctrl.rate_limited() {
+            limited_steps += 1;
         }
         let rd = scenario.attitude(t);
         samples.push(Sample {
@@ -317,6 +346,7 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         final_error_deg: last.error.to_degrees(),
         settling_time_s: settling,
         saturated_fraction: saturated_steps as f64 / samples.len() as f64,
+        rate_limited_fraction: limited_steps as f64 / samples.len() as f64,
         diverged_at_s: diverged_at,
         samples,
     })

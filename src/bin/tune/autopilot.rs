@@ -1,6 +1,6 @@
 //! `--autopilot`, `--params`, `--set`: validated once into a config, then applied per axis.
 
-use crate::cli::LoopArgs;
+use crate::cli::AutopilotArgs;
 use crate::exit::bad_input;
 use crate::io::read_text;
 use anyhow::Result;
@@ -17,7 +17,7 @@ pub struct Config {
 }
 
 /// Validates `--autopilot`, reads `--params`, parses `--set` (before any work).
-pub fn config(lp: &LoopArgs) -> Result<Option<Config>> {
+pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
     let Some(name) = &lp.autopilot else { return Ok(None) };
     let spec = ProfileSpec::parse(name).map_err(|e| bad_input(format!("--autopilot: {e}")))?;
     let params = match &lp.params {
@@ -40,6 +40,14 @@ pub fn config(lp: &LoopArgs) -> Result<Option<Config>> {
         sets.push((n.trim().to_string(), v));
     }
     Ok(Some(Config { spec, params, sets }))
+}
+
+/// A library error's reason without its kind ("invalid argument: ").
+fn plain(e: &attune::Error) -> String {
+    match e {
+        attune::Error::InvalidArgument(m) => m.clone(),
+        other => other.to_string(),
+    }
 }
 
 /// A profile applied to one axis of one model.
@@ -68,9 +76,15 @@ impl Config {
             None => Vec::new(),
         };
         for (n, v) in &self.sets {
-            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {e}")))?;
+            // A setting of another axis (MC_ROLLRATE_MAX while this is pitch) is that axis's.
+            let other_axis = !profile.settings().iter().any(|s| &s.name == n)
+                && Axis::ALL.iter().any(|&a| Profile::new(self.spec, a).settings().iter().any(|s| &s.name == n));
+            if other_axis {
+                continue;
+            }
+            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", plain(&e))))?;
         }
-        let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+        let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", plain(&e))))?;
         Ok(Applied {
             profile,
             lm,

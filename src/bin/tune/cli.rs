@@ -160,6 +160,14 @@ pub struct LoopArgs {
     /// plant.
     #[arg(long, value_name = "N", conflicts_with = "autopilot")]
     pub deriv_filter: Option<f64>,
+    #[command(flatten)]
+    pub ap: AutopilotArgs,
+}
+
+/// The autopilot profile (shared by `tune`, `tune analyze`, `tune sweep` and
+/// `tune simulate`).
+#[derive(Args, Debug, Clone)]
+pub struct AutopilotArgs {
     /// Tune and check in an autopilot's own loop: `px4`, `px4@1.14`, `ardupilot`,
     /// `ardupilot@4.4`. The profile adds the autopilot's gyro and D-term filters, where its D
     /// term acts, its loop rates (hold and computation delay) and its limits, from the release's
@@ -388,9 +396,10 @@ pub struct SimulateArgs {
     /// Simulation length (s); default from the scenario.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Step of the simulation and rate of the controller (s).
-    #[arg(long, default_value_t = 1e-3, value_name = "S")]
-    pub dt: f64,
+    /// Step of the simulation and rate of the controller (s); default 1 ms, or the autopilot's
+    /// rate-loop period with --autopilot.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
     /// Reference filter natural frequency ω_n (rad/s), eqs 50-51.
     #[arg(long, default_value_t = 20.0, value_name = "RAD_S")]
     pub filter_wn: f64,
@@ -408,6 +417,8 @@ pub struct SimulateArgs {
     /// use the law without it (eq 18).
     #[arg(long)]
     pub feedforward: bool,
+    #[command(flatten)]
+    pub ap: AutopilotArgs,
     /// Write the time series as CSV.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,

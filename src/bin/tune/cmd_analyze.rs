@@ -63,7 +63,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         inputs.extend(gains.into_iter().chain(req).chain(compare.iter().map(|p| p.as_path())));
         crate::io::refuse_clobber(&args.output.output.as_deref().into_iter().collect::<Vec<_>>(), &inputs)?;
     }
-    let cfg = crate::autopilot::config(&args.problem.lp)?;
+    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
     let targets = crate::emit::targets(&args.export, cfg.as_ref())?;
     let loaded = load_plant(&model_path)?;
     let axis = args.export.axis.map(Into::into).or(loaded.model.axis);

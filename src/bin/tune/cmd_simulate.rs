@@ -41,7 +41,7 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
         ("--angle-deg", a.angle_deg),
         ("--start", a.start),
         ("--duration", a.duration),
-        ("--dt", Some(a.dt)),
+        ("--dt", a.dt),
         ("--filter-wn", Some(a.filter_wn)),
         ("--filter-xi", Some(a.filter_xi)),
     ] {
@@ -49,13 +49,19 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
             return Err(bad_input(format!("{name}: {x} is not a finite number")));
         }
     }
-    // Models per axis.
+    let cfg = crate::autopilot::config(&a.ap)?;
+    // Models per axis, and the autopilot's loop per axis.
     let mut models = Vec::new();
+    let mut applied = Vec::new();
     for (axis, path) in [(Axis::Roll, &a.roll), (Axis::Pitch, &a.pitch), (Axis::Yaw, &a.yaw)] {
         let p = path.as_ref().or(a.model.as_ref()).ok_or_else(|| {
             bad_input(format!("no model for the {} axis: give MODEL (all axes) or --{}", axis.name(), axis.name()))
         })?;
         let m = load_model(p)?;
+        if let Some(c) = &cfg {
+            let scale = crate::emit::torque_scale(m.input).unwrap_or(1.0);
+            applied.push((c.apply(Some(axis), m.includes, p)?, scale, m.includes));
+        }
         let g = m
             .lti()
             .map_err(|e| bad_input(format!("{}: {e} (the simulation integrates the model in time)", p.display())))?
@@ -63,8 +69,21 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
             .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
         let rate = attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec())
             .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
-        models.push(AxisModel { rate, delay: g.delay() });
+        let mut delay = g.delay();
+        if let Some((ap, _, inc)) = applied.last() {
+            // The simulated controller holds its output for a whole sample, as the autopilot
+            // does; the computation delay is the plant's. A model whose delay already holds the
+            // hold gives half a sample back.
+            let hold = 0.5 / ap.lm.rate_hz;
+            delay = if inc.sampling { (delay - hold).max(0.0) } else { delay + (ap.lm.extra_delay - hold).max(0.0) };
+        }
+        models.push(AxisModel { rate, delay });
     }
+    let dt = match (a.dt, applied.first()) {
+        (Some(dt), _) => dt,
+        (None, Some((ap, _, _))) => 1.0 / ap.lm.rate_hz,
+        (None, None) => 1e-3,
+    };
     let axes_models: [AxisModel; 3] = [models[0].clone(), models[1].clone(), models[2].clone()];
     // Gains per axis.
     let text = read_text(&a.gains)?;
@@ -149,7 +168,33 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
         }
     }
     let duration = a.duration.or(file_duration).unwrap_or_else(|| scenario.default_duration());
-    let opts = SimOptions { dt: a.dt, duration, filter_wn: a.filter_wn, filter_xi: a.filter_xi, saturation, inertia };
+    let autopilot = if applied.is_empty() {
+        None
+    } else {
+        if file.arch != Arch::Cascade {
+            return Err(bad_input(
+                "--autopilot: the autopilots run the cascade law; these gains are for the PI-like law",
+            ));
+        }
+        let rate_hz = applied[0].0.lm.rate_hz;
+        if (dt * rate_hz - 1.0).abs() > 1e-9 {
+            eprintln!(
+                "warning: --dt {dt} s is not the autopilot's rate-loop period ({} s): the hold is simulated at --dt",
+                num(1.0 / rate_hz, 6)
+            );
+        }
+        let every = applied[0].0.lm.attitude_hz.map_or(1, |h| ((1.0 / h) / dt).round().max(1.0) as usize);
+        let el = |i: usize| applied[i].0.lm.elements;
+        Some(attune::sim::SimAutopilot {
+            elements: [el(0), el(1), el(2)],
+            deriv_filter: [applied[0].0.lm.deriv_filter, applied[1].0.lm.deriv_filter, applied[2].0.lm.deriv_filter],
+            rate_limit: [applied[0].0.lm.rate_limit, applied[1].0.lm.rate_limit, applied[2].0.lm.rate_limit],
+            integrator_limit: [0, 1, 2].map(|i| applied[i].0.lm.integrator_limit.map(|l| l * applied[i].1)),
+            attitude_every: every,
+        })
+    };
+    let opts =
+        SimOptions { dt, duration, filter_wn: a.filter_wn, filter_xi: a.filter_xi, saturation, inertia, autopilot };
     let t0 = Instant::now();
     let r = simulate(&axes_models, law, &scenario, &opts).map_err(|e| bad_input(format!("{e}")))?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -220,6 +265,8 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 "max_orthonormality_error": r.max_orthonormality_error,
                 "max_det_error": r.max_det_error,
                 "saturated_fraction": r.saturated_fraction,
+                "rate_limited_fraction": r.rate_limited_fraction,
+                "autopilot": applied.first().map(|(ap, _, _)| format!("{} {}", ap.profile.spec.autopilot.name(), ap.profile.spec.version)),
                 "samples": r.samples.len(),
                 "seconds": seconds,
             });
@@ -234,7 +281,7 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 num(k_r[1], 5),
                 num(k_r[2], 5),
                 r.samples.len(),
-                a.dt,
+                dt,
                 duration,
                 seconds * 1e3
             );
@@ -263,6 +310,14 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 100.0 * r.saturated_fraction,
                 r.max_orthonormality_error
             );
+            if let Some((ap, _, _)) = applied.first() {
+                s += &format!(
+                    "{} {} loop: rate setpoint limited {:.1}% of the time\n",
+                    ap.profile.spec.autopilot.display(),
+                    ap.profile.spec.version,
+                    100.0 * r.rate_limited_fraction
+                );
+            }
             crate::io::emit(None, &s)?;
         }
     }

@@ -87,6 +87,9 @@ struct Provenance {
     pade: usize,
     deriv_filter: Option<f64>,
     shard: Option<String>,
+    /// `--autopilot` with the hash of `--params` and the `--set` overrides.
+    #[serde(default)]
+    autopilot: Option<String>,
 }
 
 fn provenance_path(out: &Path) -> std::path::PathBuf {
@@ -123,6 +126,16 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         })
         .collect::<Result<_>>()?;
     let loaded = load_plant(&a.model)?;
+    let cfg = crate::autopilot::config(&a.lp.ap)?;
+    let mut applied = match &cfg {
+        Some(c) => {
+            if archs.contains(&Arch::Pi) {
+                return Err(bad_input("--autopilot: the autopilots run the cascade law; drop pi from --arch"));
+            }
+            Some(c.apply(loaded.model.axis, loaded.model.includes, &a.model)?)
+        }
+        None => None,
+    };
     let bases: Vec<Requirement> = if a.reqs.is_empty() {
         vec![load_requirement(&a.req)?]
     } else {
@@ -173,6 +186,13 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         pade: a.lp.pade,
         deriv_filter: a.lp.deriv_filter,
         shard: a.shard.clone(),
+        autopilot: a.lp.ap.autopilot.as_ref().map(|name| {
+            let params = cfg
+                .as_ref()
+                .and_then(|c| c.params.as_ref())
+                .map(|(p, _)| format!(" params {:016x}", fnv(std::fs::read(p).unwrap_or_default().as_slice())));
+            format!("{name}{} set [{}]", params.unwrap_or_default(), a.lp.ap.set.join(","))
+        }),
     };
     let prov_path = provenance_path(&a.output);
     // The output file: fresh, or resumed.
@@ -208,6 +228,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
                 ("--pade", recorded.pade.to_string(), prov.pade.to_string()),
                 ("--deriv-filter", format!("{:?}", recorded.deriv_filter), format!("{:?}", prov.deriv_filter)),
                 ("--shard", format!("{:?}", recorded.shard), format!("{:?}", prov.shard)),
+                ("--autopilot", format!("{:?}", recorded.autopilot), format!("{:?}", prov.autopilot)),
             ] {
                 if then != now {
                     diff.push(format!("{name} ({then} then, {now} now)"));
@@ -246,11 +267,22 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
         file.sync_data().ok();
     }
-    let opts = SweepOptions {
-        tune: TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() },
-        pade: a.lp.pade,
-        deriv_filter: a.lp.deriv_filter,
+    let mut tune = TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() };
+    let (plant, deriv_filter, elements) = match applied.as_mut() {
+        Some(ap) => {
+            ap.bound_gains(&mut tune.bounds, &[None; 4], crate::emit::torque_scale(loaded.model.input).unwrap_or(1.0));
+            for n in ap.notes() {
+                eprintln!("autopilot: {n}");
+            }
+            let plant = loaded
+                .plant
+                .with_extra_delay(ap.lm.extra_delay)
+                .map_err(|e| bad_input(format!("{}: {e}", a.model.display())))?;
+            (plant, Some(ap.lm.deriv_filter), Some(ap.lm.elements))
+        }
+        None => (loaded.plant.clone(), a.lp.deriv_filter, None),
     };
+    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter, elements };
     let stop = Arc::new(AtomicBool::new(false));
     {
         let s = stop.clone();
@@ -285,7 +317,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
             if stop.load(Ordering::SeqCst) {
                 return;
             }
-            let row = run_case(&loaded.plant, case, &opts);
+            let row = run_case(&plant, case, &opts);
             let bytes = match fmt {
                 SweepFormat::Csv => csv_line(&row, false),
                 SweepFormat::Jsonl => {

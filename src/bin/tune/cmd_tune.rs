@@ -82,7 +82,7 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
 
 pub fn run(args: &TuneArgs) -> Result<Exit> {
     let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
-    let cfg = crate::autopilot::config(&args.problem.lp)?;
+    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
     let emit_targets = emit::targets(&args.export, cfg.as_ref())?;
     {
         let mut outputs: Vec<&std::path::Path> = emit_targets.iter().map(|(_, p)| p.as_path()).collect();

@@ -169,7 +169,8 @@ pub fn write(
         lines.push(figures(a.axis, &flown));
         let vehicle = a.applied.vehicle.as_ref();
         for p in ex.params {
-            let same = vehicle.and_then(|v| v.get(&p.name)).is_some_and(|&old| format_value(old) == format_value(p.value));
+            let same =
+                vehicle.and_then(|v| v.get(&p.name)).is_some_and(|&old| format_value(old) == format_value(p.value));
             if !same && !params.iter().any(|(n, _)| *n == p.name) {
                 params.push((p.name, p.value));
             }

@@ -10,6 +10,10 @@ use attune::tuning::{Analysis, Problem};
 use serde::Serialize;
 use serde_json::{json, Value};
 
+/// Below this actuator-side disk gain margin (dB, about ±30 % of motor effectiveness) a
+/// report warns.
+pub const ACTUATOR_MARGIN_DB: f64 = 3.0;
+
 /// How the gains came about.
 pub struct Search {
     pub iterations: usize,
@@ -151,6 +155,9 @@ struct JsonReport<'a> {
     disk_rad_s: Option<f64>,
     disk_gain_margin_db: Option<f64>,
     disk_phase_margin_deg: Option<f64>,
+    input_disk_alpha: Option<f64>,
+    input_disk_rad_s: Option<f64>,
+    input_disk_gain_margin_db: Option<f64>,
     disk_alpha_min: Option<f64>,
     stable: bool,
     met: bool,
@@ -176,6 +183,16 @@ impl Report<'_> {
     /// Differences between the Padé model and the exact delay above 1e-3 relative.
     pub fn delay_warnings(problem: &Problem, a: &Analysis) -> Vec<String> {
         let mut w = Vec::new();
+        if let (true, Some(g)) = (a.stable, a.metrics.input_disk_gain_margin_db()) {
+            if g < ACTUATOR_MARGIN_DB {
+                w.push(format!(
+                    "at the actuator the loop tolerates only ±{} dB of motor-effectiveness change (disk margin, loop broken \
+                     at the plant input), though the angle-output margins look larger: tune with --robust and a gain range \
+                     in [uncertainty], or relax the requirement",
+                    num(g, 3)
+                ));
+            }
+        }
         for (name, x, y) in [("J_S", a.js, a.js_exact), ("J_R", a.jr, a.jr_exact)] {
             if x.is_finite() && y.is_finite() && (x - y).abs() > 1e-3 * y.abs() {
                 w.push(format!(
@@ -243,6 +260,9 @@ impl Report<'_> {
             disk_rad_s: opt(m.disk_rad_s),
             disk_gain_margin_db: opt(m.disk_gain_margin_db()),
             disk_phase_margin_deg: opt(m.disk_phase_margin_deg()),
+            input_disk_alpha: opt(m.input_disk_alpha),
+            input_disk_rad_s: opt(m.input_disk_rad_s),
+            input_disk_gain_margin_db: opt(m.input_disk_gain_margin_db()),
             disk_alpha_min: self.problem.disk_alpha_min,
             stable: a.stable,
             met: a.met,
@@ -372,6 +392,16 @@ impl Report<'_> {
                     num(w, 4),
                     num(g, 3),
                     num(p, 3)
+                );
+            }
+            if let (Some(al), Some(w), Some(g)) =
+                (m.input_disk_alpha, m.input_disk_rad_s, m.input_disk_gain_margin_db())
+            {
+                s += &format!(
+                    "actuator   disk α = {} at {} rad/s: the motors' effectiveness may change by ±{} dB (loop broken at the plant input)\n",
+                    num(al, 3),
+                    num(w, 4),
+                    num(g, 3)
                 );
             }
         }
