@@ -9,9 +9,11 @@ out=docs/figures
 rm -rf "$out"
 mkdir -p "$out/example" "$out/paper" "$out/quad"
 
-# Worked example: tune C_H on the reference pitch model, draw it, export it for PX4.
-$T --arch cascade --req hbw data/pitch.toml -o "$out/example/c_h.toml" \
-   --plot "$out/example" --emit px4 "$out/example/c_h.params" --emit px4-shell "$out/example/c_h.sh"
+# Worked example: the paper-loop C_H design on the reference pitch model, drawn; and the lbw
+# design in PX4's loop, exported for PX4.
+$T --arch cascade --req hbw data/pitch.toml -o "$out/example/c_h.toml" --plot "$out/example"
+$T --arch cascade --req lbw --autopilot px4@1.15 data/pitch.toml -o "$out/example/c_l.toml" \
+   --emit px4 "$out/example/c_l.params" --emit px4-shell "$out/example/c_l.sh"
 
 # The paper's Figs 8-10: the published gains of Tables 3 and 4 on one figure each.
 $T analyze --arch cascade --req lbw --gains kp=0.187,ki=0.362,kd=0.00344,kr=3.30 data/pitch.toml -o "$out/paper/C_L.toml" || true
@@ -21,9 +23,9 @@ $T analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,kr=12.5
 $T analyze --req lbw --compare "$out/paper/C_L.toml" "$out/paper/C_L_D0.toml" "$out/paper/G_L.toml" "$out/paper/C_H.toml" \
    data/pitch.toml --plot "$out/paper" > "$out/paper/report.txt" || true
 
-# Three axes (illustrative roll and yaw models), one gains file and one parameter file.
+# Three axes (illustrative roll and yaw models), one gains file.
 $T --arch cascade --req hbw --req-yaw lbw --roll data/roll.toml --pitch data/pitch.toml --yaw data/yaw.toml \
-   -o "$out/quad/quad.toml" --emit px4 "$out/quad/quad.params"
+   -o "$out/quad/quad.toml"
 # Nonlinear validation on SO(3): the paper's large doublet with C_H, and G_L's sweep.
 mkdir -p "$out/sim"
 $T simulate --gains "$out/example/c_h.toml" data/pitch.toml --scenario doublet --amplitude-deg 30 \

@@ -27,9 +27,10 @@ sh("tune analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,k
 
 text = open(readme).read()
 out, pos, changed = [], 0, 0
-for m in re.finditer(r"^```console\n(.*?)^```", text, re.S | re.M):
-    out.append(text[pos:m.start(1)])
-    lines = m.group(1).split("\n")[:-1]
+for m in re.finditer(r"^( *)```console\n(.*?)^\1```", text, re.S | re.M):
+    indent = m.group(1)
+    out.append(text[pos:m.start(2)])
+    lines = [l[len(indent):] if l.startswith(indent) else l for l in m.group(2).split("\n")[:-1]]
     new, i = [], 0
     while i < len(lines):
         if not lines[i].startswith("$ "):
@@ -43,13 +44,13 @@ for m in re.finditer(r"^```console\n(.*?)^```", text, re.S | re.M):
         new.extend(cmd)
         result = sh("\n".join(cmd)[2:])
         new.extend(result.rstrip("\n").split("\n") if result.strip() else [])
-    block = "\n".join(new) + "\n"
+    block = "".join(indent + l + "\n" if l else "\n" for l in new)
     norm = lambda s: re.sub(r"\d+ ms\b|in \d+(\.\d+)? s\b|\(\d+(\.\d+)? cases/s\)|\d+ norm evaluations", "#", s)
-    if norm(block) != norm(m.group(1)):
+    if norm(block) != norm(m.group(2)):
         changed += 1
-        sys.stderr.write("block at offset %d differs\n" % m.start(1))
+        sys.stderr.write("block at offset %d differs\n" % m.start(2))
     out.append(block)
-    pos = m.end(1)
+    pos = m.end(2)
 out.append(text[pos:])
 if "--check" in sys.argv:
     sys.exit(1 if changed else 0)

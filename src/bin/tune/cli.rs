@@ -59,6 +59,12 @@ tunes one gain set for the whole family:
 
     tune --robust --arch cascade --req lbw data/pitch-uncertain.toml
 
+--autopilot px4|ardupilot[@VERSION] tunes in the loop the autopilot runs (its gyro and D-term \
+filters, where its D acts, its loop rates), with the vehicle's --params; --emit px4|ardupilot \
+FILE writes the parameters, checked as they will fly:
+
+    tune --arch cascade --req lbw --autopilot px4@1.15 data/pitch.toml --emit px4 pitch.params
+
 Exit status: 0 success (requirement met); 1 tuned but requirement not met (J_S > 1); \
 2 bad input; 3 no feasible stabilising gains; 4 numerical failure or output not written; \
 5 interrupted (tune sweep: rerun with --resume).";
