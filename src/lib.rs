@@ -34,6 +34,7 @@
 pub mod arch;
 pub mod autopilot;
 pub mod error;
+pub mod ident;
 pub mod linalg;
 pub mod loops;
 pub mod lti;

@@ -88,11 +88,13 @@ fn px4_parameter_file_and_shell_lines() {
         assert!(text.contains(want), "{want} missing in\n{text}");
     }
     let rows: Vec<Vec<&str>> = text.lines().filter(|l| !l.starts_with('#')).map(|l| l.split('\t').collect()).collect();
-    assert_eq!(rows.len(), 5);
+    // The four gains, MC_PITCHRATE_K, and the loop settings the design was tuned with.
+    assert_eq!(rows.len(), 5 + 8, "{text}");
     let mut seen = std::collections::HashMap::new();
     for r in &rows {
         assert_eq!(r.len(), 5, "{r:?}");
-        assert_eq!((r[0], r[1], r[4]), ("1", "1", "9"));
+        let int = ["IMU_GYRO_RATEMAX", "IMU_INTEG_RATE"].contains(&r[2]);
+        assert_eq!((r[0], r[1], r[4]), ("1", "1", if int { "6" } else { "9" }), "{r:?}");
         seen.insert(r[2], r[3].parse::<f64>().unwrap());
     }
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs();
@@ -101,6 +103,8 @@ fn px4_parameter_file_and_shell_lines() {
     assert!(close(seen["MC_PITCHRATE_I"], g["ki"].as_f64().unwrap()));
     assert!(close(seen["MC_PITCHRATE_D"], g["kd"].as_f64().unwrap()));
     assert_eq!(seen["MC_PITCHRATE_K"], 1.0);
+    assert_eq!((seen["IMU_DGYRO_CUTOFF"], seen["IMU_GYRO_CUTOFF"], seen["IMU_GYRO_RATEMAX"]), (30.0, 40.0, 400.0));
+    assert!(!seen.contains_key("compute_delay_ms") && !seen.contains_key("MC_PITCHRATE_FF"));
     let sh = std::fs::read_to_string(&shell).unwrap();
     assert_eq!(sh.lines().filter(|l| l.starts_with("param set MC_PITCH")).count(), 5, "{sh}");
 }

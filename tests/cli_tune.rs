@@ -141,11 +141,31 @@ fn bad_requirements_and_flags_exit_2_with_one_line() {
 }
 
 #[test]
-fn unwritable_output_exits_4_and_leaves_nothing() {
+fn an_output_in_a_missing_directory_is_refused_before_the_work() {
+    // Checked with the other options, so that no output is written before another one fails.
     let dir = tempfile::tempdir().unwrap();
     let target = dir.path().join("no/such/dir/g.toml");
-    tune().args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "-o"]).arg(&target).assert().code(4);
+    let out =
+        tune().args(["--arch", "cascade", "--req", "lbw", "data/pitch.toml", "-o"]).arg(&target).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist") && out.stdout.is_empty());
     assert!(!target.exists());
+}
+
+#[test]
+fn two_outputs_on_one_file_and_an_output_over_the_params_input_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("x.params");
+    std::fs::write(&f, "MC_PITCH_P,6.5\n").unwrap();
+    let base = ["--arch", "cascade", "--req", "lbw", "--autopilot", "px4", "data/pitch.toml"];
+    let out = tune().args(base).arg("--params").arg(&f).arg("--emit").arg("px4").arg(&f).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), "MC_PITCH_P,6.5\n");
+    let g = dir.path().join("g.params");
+    let out = tune().args(base).arg("-o").arg(&g).arg("--emit").arg("px4").arg(&g).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two outputs"));
+    assert!(!g.exists());
 }
 
 #[test]

@@ -77,7 +77,7 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
         setting(&p, p_def, "s/rad", Role::Gain, p_range),
         setting(&i, i_def, "1/rad", Role::Gain, i_range),
         setting(&d, d_def, "s²/rad", Role::Gain, (0.0, Some(d_max))),
-        setting(&rat(axis, "FF"), 0.0, "s/rad", Role::Loop, (0.0, Some(0.5))),
+        setting(&rat(axis, "FF"), 0.0, "s/rad", Role::Reference, (0.0, Some(0.5))),
         setting(&rat(axis, "FLTT"), 20.0, "Hz", Role::Loop, fltt_range),
         setting(&rat(axis, "FLTE"), flte, "Hz", Role::Loop, flte_range),
         setting(&rat(axis, "FLTD"), fltd, "Hz", Role::Loop, fltd_range),

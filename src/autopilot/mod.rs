@@ -132,6 +132,8 @@ pub enum Role {
     Loop,
     /// A limit of the nonlinear loop (rate and integrator limits).
     Limit,
+    /// A reference-path gain outside the feedback loop (feed-forward): reported, not modelled.
+    Reference,
 }
 
 /// One value of a profile.
@@ -279,6 +281,12 @@ impl Profile {
         if !(value.is_finite() && value >= 0.0) {
             return Err(Error::InvalidArgument(format!("{name} = {value} must be finite and >= 0")));
         }
+        if value < s.range.0 || s.range.1.is_some_and(|hi| value > hi) {
+            return Err(Error::InvalidArgument(format!(
+                "{name} = {value} is outside its documented range {}",
+                range_text(s.range)
+            )));
+        }
         s.value = value;
         s.source = Source::Override;
         Ok(())
@@ -333,21 +341,26 @@ impl Profile {
         for (name, v) in self.fixed_params() {
             params.push(ExportParam { name, value: v, clamped_from: None, range: (v, Some(v)) });
         }
+        // The loop the design was tuned in: its filters and rates go to the vehicle too (an
+        // export with the vehicle's --params drops those it already has).
+        for st in self.settings.iter().filter(|st| st.role == Role::Loop && is_autopilot_name(&st.name)) {
+            params.push(ExportParam { name: st.name.clone(), value: st.value, clamped_from: None, range: st.range });
+        }
         let [kr, kp, ki, kd] = flown;
         let flown = Gains::new(Arch::Cascade, [kp * nm_per_unit, ki * nm_per_unit, kd * nm_per_unit, kr])?;
         Ok(Export { params, flown })
     }
 
-    /// The vehicle's gains from its parameter file, in model units; the names that were
-    /// missing (their defaults are used) come second.
+    /// The vehicle's gains (from its parameter file, as applied, and `--set`), in model units;
+    /// the names the file lacks and no `--set` gave (release defaults used) come second.
     pub fn vehicle_gains(&self, params: &ParamFile, nm_per_unit: f64) -> Result<(Gains, Vec<String>)> {
         let mut missing = Vec::new();
-        let mut val = |name: &str| match params.get(name) {
-            Some(v) => v,
-            None => {
+        let mut val = |name: &str| {
+            let s = self.settings.iter().find(|s| s.name == name).expect("gain settings exist");
+            if params.get(name).is_none() && s.source == Source::Default {
                 missing.push(name.to_string());
-                self.get(name)
             }
+            s.value
         };
         let map = self.gain_map();
         let v: Vec<f64> = map.iter().map(|n| val(n)).collect();
@@ -396,12 +409,17 @@ impl Profile {
             self.spec.version,
             if self.spec.version_given { "" } else { " (assumed: name it with --autopilot NAME@VERSION)" }
         )];
-        for s in self.settings.iter().filter(|s| s.role != Role::Gain) {
+        for s in self.settings.iter().filter(|s| s.role != Role::Gain && s.role != Role::Reference) {
             let unit = if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) };
             out.push(format!("  {} = {}{unit} ({})", s.name, crate::fmt_short(s.value, 6), s.source.name()));
         }
         out
     }
+}
+
+/// An autopilot parameter (upper case) rather than one of attune's own settings.
+pub fn is_autopilot_name(name: &str) -> bool {
+    name.chars().next().is_some_and(|c| c.is_ascii_uppercase())
 }
 
 /// `[lo, hi]` or `[lo, ∞)`.
@@ -459,8 +477,9 @@ mod tests {
         // The vehicle's rate gains are K times P, I, D.
         let (g, _) = p.vehicle_gains(&f, 1.0).unwrap();
         assert!((g.values[0] - 0.2).abs() < 1e-15);
-        // A loop setting outside its range is refused.
-        p.set("IMU_GYRO_RATEMAX", 20.0).unwrap();
+        // A setting outside its documented range is refused, by --set and from a file.
+        assert!(p.set("IMU_GYRO_RATEMAX", 20.0).unwrap_err().to_string().contains("[50, 10000]"));
+        p.apply(&ParamFile::parse("IMU_GYRO_RATEMAX,20\n").unwrap());
         assert!(p.loop_model(Included::default()).unwrap_err().to_string().contains("IMU_GYRO_RATEMAX"));
     }
 

@@ -45,8 +45,16 @@ impl ParamFile {
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
-            let fields: Vec<&str> = line.split('\t').map(str::trim).collect();
-            let qgc = fields.len() >= 5 && fields[0].parse::<u32>().is_ok() && fields[1].parse::<u32>().is_ok();
+            // QGC: vehicle id, component id, name, value, type (tabs; spaces tolerated).
+            let fields: Vec<&str> = line.split(['\t', ' ']).filter(|t| !t.is_empty()).collect();
+            let ids = fields.len() >= 2 && fields[0].parse::<u32>().is_ok() && fields[1].parse::<u32>().is_ok();
+            let qgc = ids && fields.len() >= 4;
+            if ids && fields.len() != 5 {
+                return Err(at(format!(
+                    "{} fields: a QGC line is vehicle-id, component-id, name, value, type",
+                    fields.len()
+                )));
+            }
             let (name, value) = if qgc {
                 (fields[2], fields[3])
             } else {
@@ -62,12 +70,12 @@ impl ParamFile {
                 Some(f) if f != this => return Err(at("mixes QGC tab-separated lines with NAME,VALUE lines".into())),
                 _ => {}
             }
-            if name.is_empty()
+            if !name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
                 || name.len() > MAX_NAME_LEN
                 || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
             {
                 return Err(at(format!(
-                    "`{name}` is not a parameter name (letters, digits and _, at most {MAX_NAME_LEN} characters)"
+                    "`{name}` is not a parameter name (a letter, then letters, digits and _, at most {MAX_NAME_LEN} characters)"
                 )));
             }
             let v: f64 = value.parse().map_err(|_| at(format!("{name}: `{value}` is not a number")))?;
@@ -105,8 +113,20 @@ pub fn as_written(v: f64) -> f64 {
     format_value(v).parse().expect("a formatted float parses")
 }
 
+/// Parameters both autopilots store as integers (the rest are `float32`).
+pub const INTEGER_PARAMS: &[&str] = &["IMU_GYRO_RATEMAX", "IMU_INTEG_RATE", "SCHED_LOOP_RATE", "INS_GYRO_FILTER"];
+
+/// `value` as written for parameter `name`: an integer parameter without a fraction.
+pub fn value_text(name: &str, v: f64) -> String {
+    if INTEGER_PARAMS.contains(&name) {
+        format!("{}", v.round() as i64)
+    } else {
+        format_value(v)
+    }
+}
+
 /// A QGroundControl `.params` file: a comment header, then one tab-separated line per
-/// parameter (type 9, `float32`).
+/// parameter, with its MAVLink type (9 `float32`, 6 `int32`).
 pub fn qgc_file(params: &[(String, f64)], comment: &[String]) -> String {
     let mut s = String::from("# Onboard parameters for Vehicle 1\n#\n");
     for line in comment {
@@ -114,7 +134,8 @@ pub fn qgc_file(params: &[(String, f64)], comment: &[String]) -> String {
     }
     s.push_str("#\n# Vehicle-Id Component-Id Name Value Type\n");
     for (name, v) in params {
-        s.push_str(&format!("1\t1\t{name}\t{}\t9\n", format_value(*v)));
+        let ty = if INTEGER_PARAMS.contains(&name.as_str()) { 6 } else { 9 };
+        s.push_str(&format!("1\t1\t{name}\t{}\t{ty}\n", value_text(name, *v)));
     }
     s
 }
@@ -126,7 +147,7 @@ pub fn px4_shell(params: &[(String, f64)], comment: &[String]) -> String {
         s.push_str(&format!("# {line}\n"));
     }
     for (name, v) in params {
-        s.push_str(&format!("param set {name} {}\n", format_value(*v)));
+        s.push_str(&format!("param set {name} {}\n", value_text(name, *v)));
     }
     s
 }
@@ -138,7 +159,7 @@ pub fn ardupilot_file(params: &[(String, f64)], comment: &[String]) -> String {
         s.push_str(&format!("# {line}\n"));
     }
     for (name, v) in params {
-        s.push_str(&format!("{name},{}\n", format_value(*v)));
+        s.push_str(&format!("{name},{}\n", value_text(name, *v)));
     }
     s
 }
@@ -189,6 +210,8 @@ mod tests {
             ("A,1\n1\t1\tB\t2\t9\n", "mixes"),
             ("# only a comment\n", "no parameters"),
             ("A,inf\n", "not finite"),
+            ("1 1 MC_PITCH_P 5\n", "4 fields"),
+            ("1,2\n", "not a parameter name"),
         ] {
             let e = ParamFile::parse(text).unwrap_err().to_string();
             assert!(e.contains(want), "{text:?}: {e}");

@@ -96,7 +96,7 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
         setting(&i, i_def, "1/rad", Role::Gain, (0.0, None)),
         setting(&d, d_def, "1/(rad/s²)", Role::Gain, (0.0, d_max)),
         setting(&rate_name(axis, "K"), 1.0, "", Role::Gain, (0.01, Some(5.0))),
-        setting(&rate_name(axis, "FF"), 0.0, "1/(rad/s)", Role::Loop, (0.0, None)),
+        setting(&rate_name(axis, "FF"), 0.0, "1/(rad/s)", Role::Reference, (0.0, None)),
         setting("IMU_GYRO_CUTOFF", 40.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
         setting("IMU_DGYRO_CUTOFF", if new { 20.0 } else { 30.0 }, "Hz", Role::Loop, (0.0, Some(1000.0))),
         setting("IMU_GYRO_NF0_FRQ", 0.0, "Hz", Role::Loop, (0.0, Some(1000.0))),

@@ -36,6 +36,8 @@ pub struct GainsFile {
     pub axes: BTreeMap<AxisKey, Gains>,
     /// The diagonal `K_R` of the law, when given.
     pub k_r: Option<[f64; 3]>,
+    /// The autopilot loop the gains were tuned in (`px4@1.15`), when they were.
+    pub autopilot: Option<String>,
 }
 
 /// Ordering key for axes (roll, pitch, yaw).
@@ -64,6 +66,7 @@ struct Doc {
     yaw: Option<BTreeMap<String, f64>>,
     k_r: Option<KrDoc>,
     report: Option<toml::Table>,
+    autopilot: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -151,7 +154,7 @@ impl GainsFile {
             }
             None => None,
         };
-        Ok(GainsFile { arch, deriv_filter: doc.deriv_filter, single, axes, k_r })
+        Ok(GainsFile { arch, deriv_filter: doc.deriv_filter, single, axes, k_r, autopilot: doc.autopilot })
     }
 
     /// The gains for `axis`: the per-axis table if present, else the single `[gains]`.
@@ -183,6 +186,8 @@ pub struct GainsHeader {
     pub requirement: Option<String>,
     /// Axis.
     pub axis: Option<Axis>,
+    /// The autopilot loop (`px4@1.15`) the gains were tuned in.
+    pub autopilot: Option<String>,
     /// `[report]` entries (name, value).
     pub report: Vec<(String, toml::Value)>,
 }
@@ -251,6 +256,9 @@ fn preamble(arch: Arch, deriv_filter: Option<f64>, h: &GainsHeader) -> String {
     if let Some(a) = h.axis {
         s.push_str(&format!("axis = \"{}\"\n", a.name()));
     }
+    if let Some(a) = &h.autopilot {
+        s.push_str(&format!("autopilot = {}   # the loop the gains were tuned in\n", toml::Value::String(a.clone())));
+    }
     s
 }
 
@@ -272,6 +280,7 @@ mod tests {
     fn round_trip_single_and_axes() {
         let g = Gains { arch: Arch::Cascade, values: [0.1416, 0.2545, 0.00242, 12.68] };
         let h = GainsHeader {
+            autopilot: Some("px4@1.15".into()),
             model: Some("data/pitch.toml".into()),
             requirement: Some("hbw".into()),
             axis: Some(Axis::Pitch),

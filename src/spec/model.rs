@@ -521,8 +521,11 @@ impl Model {
                 None => TransferFunction::new(num, den).map_err(|e| lti_err("tf.num", e))?,
                 Some(ts) => {
                     let ts = positive("tf.ts", ts)?;
-                    if ts > 1.0 {
-                        return Err(SpecError::new("tf.ts", format!("{ts} s: a rate loop samples faster than 1 Hz")));
+                    if !(1e-6..=1.0).contains(&ts) {
+                        return Err(SpecError::new(
+                            "tf.ts",
+                            format!("{ts} s: a rate loop's sample time lies between 1 µs and 1 s"),
+                        ));
                     }
                     sample_time = Some(ts);
                     let g = crate::lti::discrete::d2c_zoh(&num, &den, ts).map_err(|e| lti_err("tf.ts", e))?;

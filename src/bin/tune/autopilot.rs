@@ -63,7 +63,15 @@ pub struct Applied {
 
 impl Config {
     /// The profile for `axis` of the model at `model_path`, with the model's `includes`.
-    pub fn apply(&self, axis: Option<Axis>, included: Included, model_path: &Path) -> Result<Applied> {
+    /// `multi_axis`: other axes are configured in the same run, so a `--set` of another axis's
+    /// parameter is theirs (otherwise it is an error).
+    pub fn apply(
+        &self,
+        axis: Option<Axis>,
+        included: Included,
+        model_path: &Path,
+        multi_axis: bool,
+    ) -> Result<Applied> {
         let axis = axis.ok_or_else(|| {
             bad_input(format!(
                 "--autopilot: the axis of {} is unknown (its parameters differ per axis): give --axis or set axis in the model file",
@@ -71,18 +79,43 @@ impl Config {
             ))
         })?;
         let mut profile = Profile::new(self.spec, axis);
-        let missing = match &self.params {
-            Some((_, f)) => profile.apply(f),
+        let mut missing = match &self.params {
+            Some((path, f)) => {
+                let missing = profile.apply(f);
+                let wanted =
+                    profile.settings().iter().filter(|s| attune::autopilot::is_autopilot_name(&s.name)).count();
+                if missing.len() == wanted {
+                    return Err(bad_input(format!(
+                        "{}: none of the {} {} profile's parameters is in it: is it another autopilot's file?",
+                        path.display(),
+                        self.spec.autopilot.display(),
+                        axis.name()
+                    )));
+                }
+                missing
+            }
             None => Vec::new(),
         };
         for (n, v) in &self.sets {
             // A setting of another axis (MC_ROLLRATE_MAX while this is pitch) is that axis's.
-            let other_axis = !profile.settings().iter().any(|s| &s.name == n)
-                && Axis::ALL.iter().any(|&a| Profile::new(self.spec, a).settings().iter().any(|s| &s.name == n));
-            if other_axis {
-                continue;
+            let owner =
+                Axis::ALL.into_iter().find(|&a| Profile::new(self.spec, a).settings().iter().any(|s| &s.name == n));
+            let here = profile.settings().iter().any(|s| &s.name == n);
+            if !here {
+                if let Some(a) = owner {
+                    if multi_axis {
+                        continue;
+                    }
+                    return Err(bad_input(format!(
+                        "--set {n}: a setting of the {} axis; {} is the {} axis",
+                        a.name(),
+                        model_path.display(),
+                        axis.name()
+                    )));
+                }
             }
             profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", plain(&e))))?;
+            missing.retain(|m| m != n);
         }
         let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", plain(&e))))?;
         Ok(Applied {
@@ -124,7 +157,34 @@ impl Applied {
 
     /// The report's `autopilot` lines and JSON object.
     pub fn section(&self) -> crate::report::AutopilotSection {
-        crate::report::AutopilotSection { lines: self.notes(), json: self.json() }
+        crate::report::AutopilotSection { tag: self.tag(), lines: self.notes(), json: self.json() }
+    }
+
+    /// `px4@1.15`: the loop, as gains files record it.
+    pub fn tag(&self) -> String {
+        format!("{}@{}", self.profile.spec.autopilot.name(), self.profile.spec.version)
+    }
+
+    /// Refuses `--set` on a gain where the gains are tuned or given (`what` says which).
+    pub fn refuse_gain_overrides(&self, what: &str) -> Result<()> {
+        match self.gain_overrides().first() {
+            Some(n) => Err(bad_input(format!(
+                "--set {n}: the gains are {what}; --set changes the vehicle's loop settings (or, with tune analyze \
+                 --params and no --gains, the vehicle's gains)"
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// Settings of the tuned gains that `--set` changed (meaningless when the gains are tuned or
+    /// given with --gains).
+    pub fn gain_overrides(&self) -> Vec<String> {
+        self.profile
+            .settings()
+            .iter()
+            .filter(|s| s.role == Role::Gain && s.source == attune::autopilot::Source::Override)
+            .map(|s| s.name.clone())
+            .collect()
     }
 
     /// Report lines: the release, how each element is modelled, the defaults used for missing
@@ -158,7 +218,12 @@ impl Applied {
             .map(|s| {
                 json!({
                     "name": s.name, "value": s.value, "unit": s.unit, "source": s.source.name(),
-                    "role": match s.role { Role::Gain => "gain", Role::Loop => "loop", Role::Limit => "limit" },
+                    "role": match s.role {
+                        Role::Gain => "gain",
+                        Role::Loop => "loop",
+                        Role::Limit => "limit",
+                        Role::Reference => "reference",
+                    },
                 })
             })
             .collect();

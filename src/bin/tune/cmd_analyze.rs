@@ -13,13 +13,13 @@ use attune::tuning::analyze;
 use std::path::Path;
 use std::time::Instant;
 
-/// Reads `--gains`: a file written by `tune`, or inline values. Returns the gains and the
-/// derivative filter the file was tuned with.
+/// Reads `--gains`: a file written by `tune`, or inline values. Returns the gains, the
+/// derivative filter the file was tuned with and the autopilot loop it names.
 pub fn load_gains(
     arg: &str,
     arch: Option<Arch>,
     axis: Option<attune::spec::Axis>,
-) -> Result<(attune::arch::Gains, Option<f64>)> {
+) -> Result<(attune::arch::Gains, Option<f64>, Option<String>)> {
     let path = Path::new(arg);
     if path.exists() || arg.ends_with(".toml") {
         let text = read_text(path)?;
@@ -35,11 +35,11 @@ pub fn load_gains(
             }
         }
         let g = file.for_axis(axis).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
-        return Ok((g, file.deriv_filter));
+        return Ok((g, file.deriv_filter, file.autopilot));
     }
     let arch = arch.ok_or_else(|| bad_input("--arch is required with inline --gains"))?;
     let g = parse_inline(arch, arg).map_err(|e| bad_input(format!("--gains: {e}")))?;
-    Ok((g, None))
+    Ok((g, None, None))
 }
 
 /// One gain set to analyse.
@@ -61,14 +61,18 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         let req = args.problem.req.as_deref().map(Path::new);
         let mut inputs: Vec<&Path> = vec![model_path.as_path()];
         inputs.extend(gains.into_iter().chain(req).chain(compare.iter().map(|p| p.as_path())));
-        crate::io::refuse_clobber(&args.output.output.as_deref().into_iter().collect::<Vec<_>>(), &inputs)?;
+        inputs.extend(args.problem.lp.ap.params.as_deref());
+        let emits = crate::emit::targets_unchecked(&args.export)?;
+        let mut outputs: Vec<&Path> = args.output.output.as_deref().into_iter().collect();
+        outputs.extend(emits.iter().map(|(_, p)| p.as_path()));
+        crate::io::refuse_clobber(&outputs, &inputs)?;
     }
     let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
     let targets = crate::emit::targets(&args.export, cfg.as_ref())?;
     let loaded = load_plant(&model_path)?;
     let axis = args.export.axis.map(Into::into).or(loaded.model.axis);
     let applied = match &cfg {
-        Some(c) => Some(c.apply(axis, loaded.model.includes, &model_path)?),
+        Some(c) => Some(c.apply(axis, loaded.model.includes, &model_path, false)?),
         None => None,
     };
     let arch_arg: Option<Arch> = args.problem.arch.map(Into::into);
@@ -87,13 +91,37 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         }
         entries.push(Entry { label: "vehicle".into(), gains, deriv_filter: None });
     }
+    if let (Some(ap), true) = (&applied, args.gains.is_some() || !compare.is_empty()) {
+        ap.refuse_gain_overrides("given with --gains")?;
+    }
+    // A gains file names the loop it was tuned in; analysing it in another is allowed (that is
+    // how designs are compared), exporting it from another is not.
+    let check_loop = |label: &str, tuned: &Option<String>| -> Result<()> {
+        let here = applied.as_ref().map(|a| a.tag());
+        if tuned.is_some() && *tuned != here {
+            let t = tuned.clone().unwrap_or_default();
+            if !targets.is_empty() {
+                return Err(bad_input(format!(
+                    "--emit: {label} was tuned in the {t} loop, not {}; export it from the loop it was tuned in",
+                    here.unwrap_or_else(|| "the paper's".into())
+                )));
+            }
+            eprintln!(
+                "warning: {label}: tuned in the {t} loop, analysed in {}",
+                here.map_or("the paper's loop".to_string(), |h| format!("the {h} loop"))
+            );
+        }
+        Ok(())
+    };
     if let Some(g) = &args.gains {
-        let (gains, f) = load_gains(g, arch_arg, loaded.model.axis)?;
+        let (gains, f, tuned) = load_gains(g, arch_arg, loaded.model.axis)?;
         let label = if Path::new(g).exists() { stem(Path::new(g)) } else { "gains".to_string() };
+        check_loop(&label, &tuned)?;
         entries.push(Entry { label, gains, deriv_filter: f });
     }
     for path in &compare {
-        let (gains, f) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
+        let (gains, f, tuned) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
+        check_loop(&stem(path), &tuned)?;
         entries.push(Entry { label: stem(path), gains, deriv_filter: f });
     }
     if args.robust {

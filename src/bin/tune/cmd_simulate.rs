@@ -29,6 +29,7 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
         let mut inputs: Vec<&std::path::Path> =
             [&a.model, &a.roll, &a.pitch, &a.yaw].into_iter().flatten().map(|p| p.as_path()).collect();
         inputs.push(a.gains.as_path());
+        inputs.extend(a.ap.params.as_deref());
         crate::io::refuse_clobber(&a.output.as_deref().into_iter().collect::<Vec<_>>(), &inputs)?;
     }
     // Every number is finite (a NaN amplitude ran to the end and printed "settled").
@@ -60,7 +61,9 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
         let m = load_model(p)?;
         if let Some(c) = &cfg {
             let scale = crate::emit::torque_scale(m.input).unwrap_or(1.0);
-            applied.push((c.apply(Some(axis), m.includes, p)?, scale, m.includes));
+            let ap = c.apply(Some(axis), m.includes, p, true)?;
+            ap.refuse_gain_overrides("read from --gains")?;
+            applied.push((ap, scale, m.includes));
         }
         let g = m
             .lti()
@@ -98,6 +101,17 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 arch.name()
             )));
         }
+    }
+    let here = applied.first().map(|(ap, _, _)| ap.tag());
+    if file.autopilot.is_some() && file.autopilot != here {
+        eprintln!(
+            "warning: {}: tuned in the {} loop, simulated in {}",
+            a.gains.display(),
+            file.autopilot.clone().unwrap_or_default(),
+            here.map_or("the paper's law (give --autopilot to simulate that loop)".to_string(), |h| format!(
+                "the {h} loop"
+            ))
+        );
     }
     let per: Vec<attune::arch::Gains> = Axis::ALL
         .iter()

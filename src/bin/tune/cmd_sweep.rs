@@ -117,7 +117,9 @@ fn csv_line(row: &Row, header: bool) -> Result<Vec<u8>> {
 }
 
 pub fn run(a: &SweepArgs) -> Result<Exit> {
-    crate::io::refuse_clobber(&[a.output.as_path()], &[a.model.as_path()])?;
+    let mut inputs = vec![a.model.as_path()];
+    inputs.extend(a.lp.ap.params.as_deref());
+    crate::io::refuse_clobber(&[a.output.as_path()], &inputs)?;
     let archs: Vec<Arch> = a
         .arch
         .split(',')
@@ -132,7 +134,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
             if archs.contains(&Arch::Pi) {
                 return Err(bad_input("--autopilot: the autopilots run the cascade law; drop pi from --arch"));
             }
-            Some(c.apply(loaded.model.axis, loaded.model.includes, &a.model)?)
+            Some(c.apply(loaded.model.axis, loaded.model.includes, &a.model, false)?)
         }
         None => None,
     };
@@ -228,7 +230,11 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
                 ("--pade", recorded.pade.to_string(), prov.pade.to_string()),
                 ("--deriv-filter", format!("{:?}", recorded.deriv_filter), format!("{:?}", prov.deriv_filter)),
                 ("--shard", format!("{:?}", recorded.shard), format!("{:?}", prov.shard)),
-                ("--autopilot", format!("{:?}", recorded.autopilot), format!("{:?}", prov.autopilot)),
+                (
+                    "--autopilot",
+                    recorded.autopilot.clone().unwrap_or_else(|| "none".into()),
+                    prov.autopilot.clone().unwrap_or_else(|| "none".into()),
+                ),
             ] {
                 if then != now {
                     diff.push(format!("{name} ({then} then, {now} now)"));
@@ -270,6 +276,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
     let mut tune = TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() };
     let (plant, deriv_filter, elements) = match applied.as_mut() {
         Some(ap) => {
+            ap.refuse_gain_overrides("tuned")?;
             ap.bound_gains(&mut tune.bounds, &[None; 4], crate::emit::torque_scale(loaded.model.input).unwrap_or(1.0));
             for n in ap.notes() {
                 eprintln!("autopilot: {n}");

@@ -82,8 +82,7 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
 
 pub fn run(args: &TuneArgs) -> Result<Exit> {
     let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
-    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
-    let emit_targets = emit::targets(&args.export, cfg.as_ref())?;
+    let emit_targets = emit::targets_unchecked(&args.export)?;
     {
         let mut outputs: Vec<&std::path::Path> = emit_targets.iter().map(|(_, p)| p.as_path()).collect();
         outputs.extend(args.output.output.as_deref());
@@ -96,8 +95,11 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
                 .map(std::path::PathBuf::from)
                 .collect();
         inputs.extend(reqs.iter().map(|p| p.as_path()));
+        inputs.extend(args.problem.lp.ap.params.as_deref());
         crate::io::refuse_clobber(&outputs, &inputs)?;
     }
+    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
+    let emit_targets = emit::targets(&args.export, cfg.as_ref())?;
     if args.robust {
         return crate::robust::tune(args, arch, &emit_targets, cfg.as_ref());
     }
@@ -149,13 +151,14 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             }
         }
         let mut applied = match &cfg {
-            Some(c) => Some(c.apply(axis.or(loaded.model.axis), loaded.model.includes, &path)?),
+            Some(c) => Some(c.apply(axis.or(loaded.model.axis), loaded.model.includes, &path, multi)?),
             None => None,
         };
         let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
         let fixed = parse_fix(arch, &args.fix, axis)?;
         let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
         if let Some(ap) = applied.as_mut() {
+            ap.refuse_gain_overrides("tuned (hold one with --fix, bound it with --bound)")?;
             let scale = emit::torque_scale(loaded.model.input).unwrap_or(1.0);
             ap.bound_gains(&mut bounds, &fixed, scale);
         }
@@ -369,6 +372,7 @@ fn multi_output(
                 model: None,
                 requirement: Some(jobs.iter().map(|j| j.req.name.clone()).collect::<Vec<_>>().join(",")),
                 axis: None,
+                autopilot: jobs[0].applied.as_ref().map(|a| a.tag()),
                 report: reports
                     .iter()
                     .flat_map(|r| {

@@ -41,8 +41,8 @@ impl Format {
     }
 }
 
-/// The requested outputs, validated against the profile the gains are tuned in.
-pub fn targets(args: &ExportArgs, cfg: Option<&Config>) -> Result<Vec<(Format, PathBuf)>> {
+/// The requested outputs, formats checked (before the files are compared with the inputs).
+pub fn targets_unchecked(args: &ExportArgs) -> Result<Vec<(Format, PathBuf)>> {
     let mut out = Vec::new();
     for pair in args.emit.chunks(2) {
         let (fmt, file) = (&pair[0], &pair[1]);
@@ -54,6 +54,15 @@ pub fn targets(args: &ExportArgs, cfg: Option<&Config>) -> Result<Vec<(Format, P
                 return Err(bad_input(format!("--emit: unknown format `{other}` (use px4, px4-shell or ardupilot)")));
             }
         };
+        out.push((f, PathBuf::from(file)));
+    }
+    Ok(out)
+}
+
+/// The requested outputs, validated against the profile the gains are tuned in.
+pub fn targets(args: &ExportArgs, cfg: Option<&Config>) -> Result<Vec<(Format, PathBuf)>> {
+    let mut out = Vec::new();
+    for (f, file) in targets_unchecked(args)? {
         match cfg {
             None => {
                 return Err(bad_input(format!(
@@ -73,7 +82,7 @@ pub fn targets(args: &ExportArgs, cfg: Option<&Config>) -> Result<Vec<(Format, P
             }
             _ => {}
         }
-        out.push((f, PathBuf::from(file)));
+        out.push((f, file));
     }
     Ok(out)
 }
@@ -193,8 +202,12 @@ pub fn write(
         comment.push(format!("UNSAFE: {}; written because of --force", unsafe_why.join("; ")));
     }
     comment.extend(header.iter().cloned());
-    if let Some(a) = axes.first() {
-        comment.extend(a.applied.profile.describe());
+    for a in axes {
+        for line in a.applied.profile.describe() {
+            if !comment.contains(&line) {
+                comment.push(line);
+            }
+        }
     }
     comment.extend(lines);
     comment.extend(clamps.iter().map(|c| format!("clamped: {c}")));

@@ -96,6 +96,33 @@ pub fn emit(path: Option<&Path>, contents: &str) -> Result<()> {
 /// Refuses an output path that names one of the inputs (the same file, through any path or
 /// symlink): `-o model.toml` would replace the model with a report.
 pub fn refuse_clobber(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
+    // Two outputs on one file: the second would replace the first.
+    let abs = |p: &Path| {
+        let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::canonicalize(parent).ok().map(|d| d.join(p.file_name().unwrap_or_default()))
+    };
+    for (i, a) in outputs.iter().enumerate() {
+        if *a == Path::new("-") {
+            continue;
+        }
+        // Every output's directory must exist, so that no output is written before another fails.
+        let parent = a.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(crate::exit::bad_input(format!(
+                "{}: the directory {} does not exist",
+                a.display(),
+                parent.display()
+            )));
+        }
+        for b in &outputs[..i] {
+            if *b != Path::new("-") && abs(a).is_some() && abs(a) == abs(b) {
+                return Err(crate::exit::bad_input(format!(
+                    "{}: named for two outputs of this run; give each output its own file",
+                    a.display()
+                )));
+            }
+        }
+    }
     for out in outputs {
         if *out == Path::new("-") {
             continue;

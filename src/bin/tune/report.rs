@@ -97,6 +97,8 @@ pub struct Report<'a> {
 
 /// The `autopilot` lines of a report and its JSON object.
 pub struct AutopilotSection {
+    /// `px4@1.15`.
+    pub tag: String,
     pub lines: Vec<String>,
     pub json: Value,
 }
@@ -326,6 +328,7 @@ impl Report<'_> {
             model: Some(self.model.to_string()),
             requirement: Some(self.requirement.name.clone()),
             axis: self.axis,
+            autopilot: self.autopilot.as_ref().map(|a| a.tag.clone()),
             report,
         };
         attune::spec::gains::write_single(a.gains.arch, self.problem.law.deriv_filter, &a.gains, &header)

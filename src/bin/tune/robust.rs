@@ -214,13 +214,14 @@ pub fn tune(
     }
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
     let mut applied = match cfg {
-        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, path)?),
+        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, path, false)?),
         None => None,
     };
     let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, path, applied.as_ref())?;
     let fixed = parse_fix(arch, &args.fix, axis)?;
     let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
     if let Some(ap) = applied.as_mut() {
+        ap.refuse_gain_overrides("tuned (hold one with --fix, bound it with --bound)")?;
         ap.bound_gains(&mut bounds, &fixed, crate::emit::torque_scale(lf.nominal.model.input).unwrap_or(1.0));
     }
     let opts =

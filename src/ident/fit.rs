@@ -1,0 +1,343 @@
+//! A continuous transfer function with a pure delay fitted to a measured frequency response.
+//!
+//! The cost is CIFER's (Tischler & Remple, *Aircraft and Rotorcraft System Identification*,
+//! ch. 11): over the band's points,
+//! `J = (20/n) Σ W_γ [(|Ĝ|_dB − |G|_dB)² + 0.01745 (∠Ĝ − ∠G)²_deg]`, with the coherence weight
+//! `W_γ = [1.58 (1 − e^{−γ²})]²`. `W_γ` is bounded, so no bin with coherence near 1 dominates
+//! (pure inverse-variance weights picked 5/3 for a 3/1 plant in a prototype).
+//!
+//! Poles and zeros are second-order sections `s²/ω² + 2ζs/ω + 1` (ζ > 1: two real roots) and a
+//! first-order `s/p + 1` for odd orders, all with positive `ω`, `ζ`, `p` (stable poles,
+//! minimum-phase zeros: a right-half-plane zero near 100 rad/s with 3 ms of delay mimics a
+//! plant with 12 ms). `G = K Π zeros / Π poles · e^{−sτ}`, parameters in logarithms, `τ ≥ 0`.
+//!
+//! The minimisation is Levenberg–Marquardt with a forward-difference Jacobian, from several
+//! starts per order. Written here rather than taken from the `levenberg-marquardt` crate, which
+//! pins its own nalgebra version (a second copy in the build for a 60-line loop). The delay
+//! starts from the phase slope left after the start's poles and zeros, then is fitted jointly.
+//! Orders `np/nz` from 2/0 to 5/2 are compared by a Bayesian information criterion on the cost,
+//! `n ln(J/n) + k ln n`, so an extra parameter must buy a real improvement.
+
+use super::spectra::FrdPoint;
+use crate::error::{Error, Result};
+use crate::linalg::C64;
+use crate::lti::TransferFunction;
+use nalgebra::{DMatrix, DVector};
+
+/// A model order: poles and zeros.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Order {
+    /// Number of poles.
+    pub poles: usize,
+    /// Number of zeros.
+    pub zeros: usize,
+}
+
+impl Order {
+    /// The orders searched by `--order auto`.
+    pub fn candidates() -> Vec<Order> {
+        let mut v = Vec::new();
+        for np in 2..=5 {
+            for nz in 0..=2usize.min(np - 1) {
+                v.push(Order { poles: np, zeros: nz });
+            }
+        }
+        v
+    }
+    fn params(self) -> usize {
+        // K, τ, and one parameter per root.
+        2 + self.poles + self.zeros
+    }
+}
+
+/// One fitted model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fitted {
+    /// The order.
+    pub order: Order,
+    /// `G(s)` with its delay.
+    pub model: TransferFunction,
+    /// CIFER's cost `J`.
+    pub cost: f64,
+    /// The information criterion that ranks the orders (lower is better).
+    pub criterion: f64,
+}
+
+/// The band's data, prepared.
+struct Data {
+    w: Vec<f64>,
+    mag_db: Vec<f64>,
+    ph_deg: Vec<f64>,
+    wt: Vec<f64>,
+}
+
+const PHASE_WEIGHT: f64 = 0.01745;
+
+/// The cost below which a better fit is not believed (see [`fit`]).
+pub const J_FLOOR: f64 = 0.5;
+
+/// Roots as sections: returns the polynomial (descending powers of s) with value 1 at s = 0.
+fn section_poly(p: &[f64], n: usize) -> Vec<f64> {
+    let mut poly = vec![1.0];
+    let mut k = 0;
+    for _ in 0..n / 2 {
+        let (w, z) = (p[k].exp(), p[k + 1].exp());
+        poly = crate::lti::poly::mul(&poly, &[1.0 / (w * w), 2.0 * z / w, 1.0]);
+        k += 2;
+    }
+    if n % 2 == 1 {
+        poly = crate::lti::poly::mul(&poly, &[1.0 / p[k].exp(), 1.0]);
+    }
+    poly
+}
+
+/// Parameter layout: `[ln K, τ, poles…, zeros…]`, each in sections (`ln ω, ln ζ` pairs, then
+/// `ln p`); `sign` is the sign of `K`.
+fn eval(p: &[f64], o: Order, sign: f64, w: f64) -> C64 {
+    let s = C64::new(0.0, w);
+    let mut h = C64::new(sign * p[0].exp(), 0.0) * C64::from_polar(1.0, -w * p[1].max(0.0));
+    let mut k = 2;
+    let mut roots = |n: usize, k: &mut usize, inv: bool| {
+        for _ in 0..n / 2 {
+            let (wn, z) = (p[*k].exp(), p[*k + 1].exp());
+            let f = s * s / (wn * wn) + s * (2.0 * z / wn) + 1.0;
+            h = if inv { h / f } else { h * f };
+            *k += 2;
+        }
+        if n % 2 == 1 {
+            let f = s / p[*k].exp() + 1.0;
+            h = if inv { h / f } else { h * f };
+            *k += 1;
+        }
+    };
+    roots(o.poles, &mut k, true);
+    roots(o.zeros, &mut k, false);
+    h
+}
+
+fn residuals(p: &[f64], o: Order, sign: f64, d: &Data) -> DVector<f64> {
+    let n = d.w.len();
+    let mut r = DVector::zeros(2 * n);
+    for i in 0..n {
+        let g = eval(p, o, sign, d.w[i]);
+        let mdb = 20.0 * g.norm().log10();
+        let mut dph = g.arg().to_degrees() - d.ph_deg[i];
+        dph = (dph + 180.0).rem_euclid(360.0) - 180.0;
+        let sw = d.wt[i].sqrt();
+        r[2 * i] = sw * (mdb - d.mag_db[i]);
+        r[2 * i + 1] = sw * PHASE_WEIGHT.sqrt() * dph;
+    }
+    r
+}
+
+fn cost_of(r: &DVector<f64>, n: usize) -> f64 {
+    20.0 / n as f64 * r.norm_squared()
+}
+
+/// Levenberg–Marquardt from `p0` (with `τ = p[1]` held when `free_tau` is false).
+fn minimise(mut p: Vec<f64>, o: Order, sign: f64, d: &Data, free_tau: bool) -> (Vec<f64>, f64) {
+    let n = d.w.len();
+    let k = p.len();
+    let mut r = residuals(&p, o, sign, d);
+    let mut f = r.norm_squared();
+    let mut lambda = 1e-2;
+    let tau0 = p[1];
+    let clamp = |p: &mut Vec<f64>| {
+        p[1] = if free_tau { p[1].clamp(0.0, 0.2) } else { tau0 };
+        for v in p.iter_mut().skip(2) {
+            *v = v.clamp(-9.0, 9.0);
+        }
+    };
+    for _ in 0..200 {
+        let mut jac = DMatrix::zeros(2 * n, k);
+        for j in 0..k {
+            if j == 1 && !free_tau {
+                continue;
+            }
+            let h = if j == 1 { 1e-6 } else { 1e-6 * (1.0 + p[j].abs()) };
+            let mut q = p.clone();
+            q[j] += h;
+            let rq = residuals(&q, o, sign, d);
+            jac.set_column(j, &((rq - &r) / h));
+        }
+        let jt = jac.transpose();
+        let a = &jt * &jac;
+        let g = &jt * &r;
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut m = a.clone();
+            for i in 0..k {
+                m[(i, i)] += lambda * (a[(i, i)] + 1e-9);
+            }
+            let Some(step) = m.lu().solve(&(-&g)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut q: Vec<f64> = p.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
+            clamp(&mut q);
+            let rq = residuals(&q, o, sign, d);
+            let fq = rq.norm_squared();
+            if fq.is_finite() && fq < f {
+                let rel = (f - fq) / f.max(1e-300);
+                p = q;
+                r = rq;
+                f = fq;
+                lambda = (lambda / 3.0).max(1e-9);
+                improved = true;
+                if rel < 1e-10 {
+                    return (p, cost_of(&r, n));
+                }
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    (p, cost_of(&r, n))
+}
+
+/// Starting parameters: roots spread over the band (scaled by `spread`), `K` from the band's
+/// low end, `τ` from the remaining phase slope.
+fn start(o: Order, d: &Data, spread: f64, sign: f64) -> Vec<f64> {
+    let (lo, hi) = (d.w[0], d.w[d.w.len() - 1]);
+    let mut p = vec![0.0, 0.0];
+    let place = |p: &mut Vec<f64>, n: usize, lo: f64, hi: f64| {
+        let secs = n / 2 + n % 2;
+        for i in 0..secs {
+            let t = (i as f64 + 0.5) / secs as f64;
+            let w = (lo.ln() + t * (hi.ln() - lo.ln())).exp() * spread;
+            if 2 * (i + 1) <= n {
+                p.push(w.ln());
+                p.push(0.7f64.ln());
+            } else {
+                p.push(w.ln());
+            }
+        }
+    };
+    place(&mut p, o.poles, lo, hi);
+    place(&mut p, o.zeros, lo * 0.5, hi * 0.5);
+    // Gain and delay from the residual at this shape.
+    let shape: Vec<C64> = d.w.iter().map(|&w| eval(&p, o, sign, w)).collect();
+    let m0 = d.mag_db[0] - 20.0 * shape[0].norm().log10();
+    p[0] = m0 / 20.0 * std::f64::consts::LN_10;
+    let res: Vec<(f64, f64)> =
+        d.w.iter()
+            .zip(&shape)
+            .zip(&d.ph_deg)
+            .map(|((&w, g), &ph)| (w, ((ph - g.arg().to_degrees() + 180.0).rem_euclid(360.0) - 180.0).to_radians()))
+            .collect();
+    let (sw, sp, sww, swp) =
+        res.iter().fold((0.0, 0.0, 0.0, 0.0), |a, &(w, ph)| (a.0 + w, a.1 + ph, a.2 + w * w, a.3 + w * ph));
+    let nn = res.len() as f64;
+    let slope = (nn * swp - sw * sp) / (nn * sww - sw * sw);
+    p[1] = (-slope).clamp(0.0, 0.1);
+    p
+}
+
+fn to_tf(p: &[f64], o: Order, sign: f64) -> Result<TransferFunction> {
+    let k = sign * p[0].exp();
+    let den = section_poly(&p[2..], o.poles);
+    let nz0 = 2 + o.poles / 2 * 2 + o.poles % 2;
+    let num: Vec<f64> = section_poly(&p[nz0..], o.zeros).iter().map(|c| c * k).collect();
+    // Monic denominator.
+    let lead = den[0];
+    TransferFunction::new(num.iter().map(|c| c / lead).collect(), den.iter().map(|c| c / lead).collect())?
+        .with_delay(p[1].max(0.0))
+}
+
+/// How the delay is found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DelaySpec {
+    /// Fitted jointly (from the phase slope).
+    Auto,
+    /// Held at this value (s).
+    Fixed(f64),
+}
+
+/// Fits `order` (or every candidate order) to the points of `pts` within `band`.
+pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpec) -> Result<Vec<Fitted>> {
+    let sel: Vec<&FrdPoint> = pts.iter().filter(|p| p.omega >= band.0 && p.omega <= band.1).collect();
+    if sel.len() < 8 {
+        return Err(Error::InvalidArgument(format!(
+            "{} points in the band {:.3}-{:.3} rad/s; a fit needs at least 8",
+            sel.len(),
+            band.0,
+            band.1
+        )));
+    }
+    let phase = crate::lti::frd::unwrapped_phase(sel.iter().map(|p| &p.g));
+    let d = Data {
+        w: sel.iter().map(|p| p.omega).collect(),
+        mag_db: sel.iter().map(|p| 20.0 * p.g.norm().log10()).collect(),
+        ph_deg: phase.iter().map(|p| p.to_degrees()).collect(),
+        wt: sel.iter().map(|p| (1.58 * (1.0 - (-p.coherence * p.coherence).exp())).powi(2)).collect(),
+    };
+    let n = d.w.len();
+    let mut out = Vec::new();
+    for &o in orders {
+        if o.zeros >= o.poles {
+            return Err(Error::InvalidArgument(format!(
+                "order {}/{}: a rate model needs more poles than zeros",
+                o.poles, o.zeros
+            )));
+        }
+        let mut best: Option<(Vec<f64>, f64, f64)> = None;
+        for sign in [1.0, -1.0] {
+            for spread in [1.0, 0.5, 2.0, 0.25] {
+                let mut p0 = start(o, &d, spread, sign);
+                if let DelaySpec::Fixed(t) = delay {
+                    p0[1] = t;
+                }
+                let (p, j) = minimise(p0, o, sign, &d, matches!(delay, DelaySpec::Auto));
+                if j.is_finite() && best.as_ref().is_none_or(|b| j < b.1) {
+                    best = Some((p, j, sign));
+                }
+            }
+        }
+        let (p, j, sign) = best.ok_or_else(|| Error::InvalidArgument("the fit did not converge".into()))?;
+        let k = o.params() - usize::from(matches!(delay, DelaySpec::Fixed(_)));
+        let nres = 2 * n;
+        // Below J_FLOOR differences are estimator noise, not fit (0.1 dB, 0.6°): orders that reach
+        // it tie on the cost, and the fewer parameters win.
+        let criterion = nres as f64 * (j.max(J_FLOOR) / 20.0).ln() + k as f64 * (nres as f64).ln();
+        out.push(Fitted { order: o, model: to_tf(&p, o, sign)?, cost: j, criterion });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn points(g: &TransferFunction) -> Vec<FrdPoint> {
+        crate::lti::log_grid(1.0, 150.0, 60)
+            .into_iter()
+            .map(|w| FrdPoint { omega: w, g: g.freqresp(w), coherence: 0.95, random_error: 0.01 })
+            .collect()
+    }
+
+    #[test]
+    fn exact_data_are_fitted_exactly_and_the_order_is_found() {
+        let g = TransferFunction::new(vec![9216.69, 23244.8], vec![1.0, 20.8856, 110.458, 860.449])
+            .unwrap()
+            .with_delay(0.006943)
+            .unwrap();
+        let pts = points(&g);
+        let fits = fit(&pts, (1.0, 150.0), &Order::candidates(), DelaySpec::Auto).unwrap();
+        let best = fits.iter().min_by(|a, b| a.criterion.total_cmp(&b.criterion)).unwrap();
+        assert_eq!(
+            best.order,
+            Order { poles: 3, zeros: 1 },
+            "{:?}",
+            fits.iter().map(|f| (f.order, f.cost)).collect::<Vec<_>>()
+        );
+        assert!(best.cost < 1e-3, "J = {}", best.cost);
+        assert!((best.model.delay() - 0.006943).abs() < 1e-5, "τ = {}", best.model.delay());
+        for p in &pts {
+            let e = (best.model.freqresp(p.omega) - p.g).norm() / p.g.norm();
+            assert!(e < 1e-3, "ω {}: {e}", p.omega);
+        }
+    }
+}

@@ -1,0 +1,308 @@
+//! System identification of one axis's rate dynamics from closed-loop flight data (the
+//! paper's §VII.B): a non-parametric frequency response with coherence, the band it is valid
+//! in, and a continuous transfer function with delay fitted on that band, checked in the time
+//! domain on a segment the fit did not see.
+//!
+//! The steps, and the checks that stop them with a reason ([`Unsupported`]):
+//! 1. the record on one uniform grid ([`signals`]); a rate too low for the band a rate-loop
+//!    model needs, or too short a record, stops here;
+//! 2. the composite frequency response ([`spectra`]), with the reference `r` when it was
+//!    logged (closed-loop, unbiased) or without it (direct, biased by feedback);
+//! 3. the band: the longest run of points with coherence ≥ 0.6 below the Nyquist frequency/3
+//!    (or the user's); too narrow a band means too little excitation;
+//! 4. the fit ([`fit`]), every candidate order, the lowest information criterion chosen;
+//! 5. the variance accounted for (VAF) by the model driven by the measured input, on the last
+//!    [`HOLDOUT`] of the record, which the spectra did not use.
+
+pub mod fit;
+pub mod signals;
+pub mod spectra;
+
+pub use fit::{DelaySpec, Fitted, Order};
+pub use signals::{uniform, ResampleReport, Series, Signals};
+pub use spectra::{frequency_response, FrdPoint, Method, SpectraOptions};
+
+use crate::error::{Error, Result};
+use crate::lti::TransferFunction;
+
+/// The share of the record held out of the fit for the time-domain check.
+pub const HOLDOUT: f64 = 0.2;
+/// The response must be usable up to this frequency (rad/s): about twice a multirotor rate
+/// loop's crossover (the paper's valid band is 10–100 rad/s).
+pub const REQUIRED_TOP: f64 = 100.0;
+/// The shortest record (s) the spectra are computed from (after the hold-out).
+pub const MIN_RECORD: f64 = 10.0;
+/// The coherent band must span at least this ratio (high/low).
+pub const MIN_BAND_RATIO: f64 = 4.0;
+/// Below this frequency (rad/s) the closed-loop estimate is biased too: `r` carries the
+/// attitude loop's feedback.
+pub const LOW_BIAS_BELOW: f64 = 8.0;
+
+/// Options of [`identify`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IdentifyOptions {
+    /// The band (rad/s); `None` chooses it from the coherence.
+    pub band: Option<(f64, f64)>,
+    /// The order; `None` searches [`Order::candidates`].
+    pub order: Option<Order>,
+    /// The delay.
+    pub delay: DelaySpec,
+    /// The coherence that marks the valid band.
+    pub min_coherence: f64,
+    /// The spectra's windows and grid.
+    pub spectra: SpectraOptions,
+}
+
+impl Default for IdentifyOptions {
+    fn default() -> Self {
+        IdentifyOptions {
+            band: None,
+            order: None,
+            delay: DelaySpec::Auto,
+            min_coherence: 0.6,
+            spectra: SpectraOptions::default(),
+        }
+    }
+}
+
+/// Why the data cannot support a model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Unsupported {
+    /// The sample rate leaves too little of the band.
+    SampleRate { rate_hz: f64, top_rad_s: f64 },
+    /// Too short a record.
+    TooShort { seconds: f64 },
+    /// Too little excitation or coherence in the band.
+    Excitation { detail: String },
+}
+
+impl Unsupported {
+    /// The message: what is wrong, and what to fly or log instead.
+    pub fn message(&self) -> String {
+        match self {
+            Unsupported::SampleRate { rate_hz, top_rad_s } => format!(
+                "logged at {} Hz, the response is usable only up to π·fs/3 = {} rad/s, below the {} rad/s a rate-loop model \
+                 needs; log the rate loop at 100 Hz or more (PX4: SDLOG_PROFILE with the system-identification bit 3 or the \
+                 high-rate bit 4)",
+                crate::fmt_short(*rate_hz, 4),
+                crate::fmt_short(*top_rad_s, 4),
+                REQUIRED_TOP
+            ),
+            Unsupported::TooShort { seconds } => format!(
+                "{} s of usable record (after the {}% held out for validation); at least {} s are needed: fly a longer \
+                 sweep, or widen --from/--to",
+                crate::fmt_short(*seconds, 3),
+                (HOLDOUT * 100.0).round(),
+                MIN_RECORD
+            ),
+            Unsupported::Excitation { detail } => format!(
+                "too little excitation: {detail}; fly a frequency sweep (chirp) on the rate setpoint of this axis in rate \
+                 (acro) mode, about 0.5 to 20 Hz over 60-90 s, and log it at full rate"
+            ),
+        }
+    }
+}
+
+/// The outcome of [`identify`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Identification {
+    /// The estimator.
+    pub method: Method,
+    /// The measured response over the whole grid.
+    pub frd: Vec<FrdPoint>,
+    /// The band (rad/s), when one was found.
+    pub band: Option<(f64, f64)>,
+    /// The smallest coherence inside the band.
+    pub coherence_min: Option<f64>,
+    /// Every order tried, best first.
+    pub candidates: Vec<Fitted>,
+    /// The chosen model, when the data support one.
+    pub model: Option<Fitted>,
+    /// VAF (%) on the held-out segment.
+    pub vaf_percent: Option<f64>,
+    /// The held-out segment (s).
+    pub holdout_s: (f64, f64),
+    /// Measured and simulated rate on the held-out segment: `(t, y, ŷ)`.
+    pub validation: Vec<Sample3>,
+    /// Why there is no model.
+    pub unsupported: Option<Unsupported>,
+    /// Valid but worth saying.
+    pub warnings: Vec<String>,
+}
+
+/// Identifies the rate model from `sig`.
+pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification> {
+    if !(opts.min_coherence > 0.0 && opts.min_coherence < 1.0) {
+        return Err(Error::InvalidArgument(format!("minimum coherence {} must be in (0, 1)", opts.min_coherence)));
+    }
+    let n = sig.len();
+    let split = ((1.0 - HOLDOUT) * n as f64).round() as usize;
+    let (fit_part, hold) = (sig.slice(0, split), sig.slice(split, n));
+    let holdout_s = (hold.t0, hold.t0 + hold.duration());
+    let mut out = Identification {
+        method: if sig.r.is_some() { Method::ClosedLoop } else { Method::Direct },
+        frd: Vec::new(),
+        band: None,
+        coherence_min: None,
+        candidates: Vec::new(),
+        model: None,
+        vaf_percent: None,
+        holdout_s,
+        validation: Vec::new(),
+        unsupported: None,
+        warnings: Vec::new(),
+    };
+    let top = std::f64::consts::PI / sig.dt / 3.0;
+    if top < REQUIRED_TOP {
+        out.unsupported = Some(Unsupported::SampleRate { rate_hz: 1.0 / sig.dt, top_rad_s: top });
+        return Ok(out);
+    }
+    if fit_part.duration() < MIN_RECORD {
+        out.unsupported = Some(Unsupported::TooShort { seconds: fit_part.duration() });
+        return Ok(out);
+    }
+    // Input saturation.
+    let sat = sig.u.iter().filter(|u| u.abs() >= 0.99).count() as f64 / n as f64;
+    if sat > 0.01 {
+        out.warnings.push(format!(
+            "the input is at its limit (|u| >= 0.99) {:.1}% of the time: saturation is not in a linear model",
+            100.0 * sat
+        ));
+    }
+    let (frd, method) = frequency_response(&fit_part, &opts.spectra)?;
+    out.method = method;
+    out.frd = frd;
+    if method == Method::Direct {
+        out.warnings.push(
+            "no reference (rate setpoint) logged: the direct estimate Φ_uy/Φ_uu is biased by feedback wherever the loop's \
+             own disturbances dominate, and cannot tell excitation from feedback; the model is not verified"
+                .into(),
+        );
+    }
+    let band = match opts.band {
+        Some(b) => b,
+        None => match coherent_band(&out.frd, opts.min_coherence, top) {
+            Some(b) => b,
+            None => {
+                let best = out.frd.iter().map(|p| p.coherence).fold(0.0, f64::max);
+                out.unsupported = Some(Unsupported::Excitation {
+                    detail: format!(
+                        "the coherence reaches {} at most and stays at or above {} over less than a factor {} in frequency",
+                        crate::fmt_short(best, 3),
+                        opts.min_coherence,
+                        MIN_BAND_RATIO
+                    ),
+                });
+                return Ok(out);
+            }
+        },
+    };
+    if !(band.0 > 0.0 && band.1 > band.0) {
+        return Err(Error::InvalidArgument(format!("band {}:{} rad/s must have 0 < LO < HI", band.0, band.1)));
+    }
+    if band.0 < LOW_BIAS_BELOW && method == Method::ClosedLoop {
+        out.warnings.push(format!(
+            "the band starts at {} rad/s: below about {LOW_BIAS_BELOW} rad/s the closed-loop estimate is biased too (the \
+             rate setpoint carries the attitude loop's feedback); give --band {LOW_BIAS_BELOW}:{} to exclude it",
+            crate::fmt_short(band.0, 3),
+            crate::fmt_short(band.1, 4)
+        ));
+    }
+    out.band = Some(band);
+    out.coherence_min = out
+        .frd
+        .iter()
+        .filter(|p| p.omega >= band.0 && p.omega <= band.1)
+        .map(|p| p.coherence)
+        .fold(None, |a: Option<f64>, c| Some(a.map_or(c, |a| a.min(c))));
+    let orders = match opts.order {
+        Some(o) => vec![o],
+        None => Order::candidates(),
+    };
+    let mut fits = fit::fit(&out.frd, band, &orders, opts.delay)?;
+    fits.sort_by(|a, b| a.criterion.total_cmp(&b.criterion));
+    let best = fits[0].clone();
+    out.candidates = fits;
+    let tau = best.model.delay();
+    if tau <= 1e-5 {
+        out.warnings.push(
+            "the identified delay is 0: implausible for a multirotor (motors, ESCs and the loop add several ms); check \
+             the time stamps of the input and the output"
+                .into(),
+        );
+    } else if tau > 0.1 {
+        out.warnings.push(format!(
+            "the identified delay is {} ms, implausibly long (over 100 ms): check that the input and output are the same \
+             axis and the time stamps",
+            crate::fmt_short(tau * 1e3, 4)
+        ));
+    }
+    // Validation on the held-out segment.
+    let (vaf, series) = vaf(&best.model, &hold)?;
+    out.vaf_percent = Some(vaf);
+    out.validation = series;
+    if vaf < 50.0 {
+        out.warnings.push(format!(
+            "the model accounts for only {}% of the held-out rate's variance: it may hold in the band only",
+            crate::fmt_short(vaf, 3)
+        ));
+    }
+    out.model = Some(best);
+    Ok(out)
+}
+
+/// The longest run of points with coherence ≥ `min` below `top`, if it spans at least
+/// [`MIN_BAND_RATIO`].
+pub fn coherent_band(pts: &[FrdPoint], min: f64, top: f64) -> Option<(f64, f64)> {
+    let mut best: Option<(f64, f64)> = None;
+    let mut run: Option<(f64, f64)> = None;
+    for p in pts.iter().filter(|p| p.omega <= top) {
+        if p.coherence >= min {
+            run = Some(run.map_or((p.omega, p.omega), |r| (r.0, p.omega)));
+            if let Some(r) = run {
+                if best.is_none_or(|b| r.1 / r.0 > b.1 / b.0) {
+                    best = Some(r);
+                }
+            }
+        } else {
+            run = None;
+        }
+    }
+    best.filter(|b| b.1 / b.0 >= MIN_BAND_RATIO)
+}
+
+/// `(t, y, ŷ)`: time, measured and simulated output.
+pub type Sample3 = (f64, f64, f64);
+
+/// VAF (%) of `model` driven by the record's input against its output, linear trends removed,
+/// the first second (the model's transient from rest) left out; and the series `(t, y, ŷ)`.
+pub fn vaf(model: &TransferFunction, rec: &Signals) -> Result<(f64, Vec<Sample3>)> {
+    let g = TransferFunction::new(model.num().to_vec(), model.den().to_vec())?;
+    let mut plant = crate::sim::plant::AxisDynamics::new(&g, model.delay(), rec.dt)?;
+    let mut sim = Vec::with_capacity(rec.len());
+    for &u in &rec.u {
+        sim.push(plant.rate());
+        plant.step(u);
+    }
+    let skip = ((1.0 / rec.dt) as usize).min(rec.len() / 4);
+    let detrend = |x: &[f64]| -> Vec<f64> {
+        let n = x.len() as f64;
+        let tm = (n - 1.0) / 2.0;
+        let xm = x.iter().sum::<f64>() / n;
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for (k, &v) in x.iter().enumerate() {
+            sxy += (k as f64 - tm) * (v - xm);
+            sxx += (k as f64 - tm).powi(2);
+        }
+        let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+        x.iter().enumerate().map(|(k, &v)| v - xm - b * (k as f64 - tm)).collect()
+    };
+    let y = detrend(&rec.y[skip..]);
+    let s = detrend(&sim[skip..]);
+    let var = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+    let err: Vec<f64> = y.iter().zip(&s).map(|(a, b)| a - b).collect();
+    let vaf = if var(&y) > 0.0 { (1.0 - var(&err) / var(&y)).max(0.0) * 100.0 } else { 0.0 };
+    let t0 = rec.t0 + skip as f64 * rec.dt;
+    let series = y.iter().zip(&s).enumerate().map(|(k, (&a, &b))| (t0 + k as f64 * rec.dt, a, b)).collect();
+    Ok((vaf, series))
+}

@@ -1,0 +1,249 @@
+//! Logged signals onto one uniform time base.
+//!
+//! Topics arrive at their own rates with jitter; the spectra need one uniform grid. The base
+//! rate is the input's median rate; every signal is linearly interpolated onto it. Gaps (a
+//! sample interval over three times the median) are reported; short ones (up to
+//! [`MAX_BRIDGED_GAP`]) are interpolated across, which keeps the spectral windows whole (cutting
+//! windows at short dropouts cost ±3° at the frequencies swept during them); a longer gap ends
+//! the usable segment.
+
+use crate::error::{Error, Result};
+
+/// A logged signal: sample times (s, increasing) and values.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Series {
+    /// Sample times (s).
+    pub t: Vec<f64>,
+    /// Values.
+    pub v: Vec<f64>,
+}
+
+impl Series {
+    /// From times and values (same length).
+    pub fn new(t: Vec<f64>, v: Vec<f64>) -> Result<Series> {
+        if t.len() != v.len() {
+            return Err(Error::Dimension(format!("{} times for {} values", t.len(), v.len())));
+        }
+        Ok(Series { t, v })
+    }
+
+    /// The median sample interval (s), of the increasing intervals.
+    pub fn median_dt(&self) -> Option<f64> {
+        let mut d: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+        if d.is_empty() {
+            return None;
+        }
+        d.sort_by(f64::total_cmp);
+        Some(d[d.len() / 2])
+    }
+
+    /// Sorted by time, with duplicate times (after sorting) dropped; returns how many were out
+    /// of order or repeated.
+    pub fn cleaned(&self) -> (Series, usize) {
+        let mut idx: Vec<usize> =
+            (0..self.t.len()).filter(|&i| self.t[i].is_finite() && self.v[i].is_finite()).collect();
+        let bad = self.t.len() - idx.len();
+        idx.sort_by(|&a, &b| self.t[a].total_cmp(&self.t[b]));
+        let mut out = Series::default();
+        let mut dropped = bad;
+        for i in idx {
+            if out.t.last().is_some_and(|&l| self.t[i] <= l) {
+                dropped += 1;
+                continue;
+            }
+            out.t.push(self.t[i]);
+            out.v.push(self.v[i]);
+        }
+        let unsorted = self.t.windows(2).filter(|w| w[1] < w[0]).count();
+        (out, dropped + unsorted)
+    }
+
+    /// Linear interpolation at `t` (inside the span).
+    fn at(&self, t: f64, hint: &mut usize) -> f64 {
+        let n = self.t.len();
+        while *hint + 1 < n && self.t[*hint + 1] < t {
+            *hint += 1;
+        }
+        while *hint > 0 && self.t[*hint] > t {
+            *hint -= 1;
+        }
+        let i = *hint;
+        if i + 1 >= n {
+            return self.v[n - 1];
+        }
+        let (t0, t1) = (self.t[i], self.t[i + 1]);
+        if t <= t0 {
+            return self.v[i];
+        }
+        let a = (t - t0) / (t1 - t0);
+        self.v[i] + a * (self.v[i + 1] - self.v[i])
+    }
+}
+
+/// Gaps up to this long (s) are interpolated across; a longer one ends the segment.
+pub const MAX_BRIDGED_GAP: f64 = 0.05;
+
+/// The signals on one uniform grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signals {
+    /// Sample interval (s).
+    pub dt: f64,
+    /// Time of the first sample (s).
+    pub t0: f64,
+    /// Input (normalised torque).
+    pub u: Vec<f64>,
+    /// Output (rate, rad/s).
+    pub y: Vec<f64>,
+    /// Reference (rate setpoint), when logged.
+    pub r: Option<Vec<f64>>,
+}
+
+impl Signals {
+    /// Samples.
+    pub fn len(&self) -> usize {
+        self.u.len()
+    }
+    /// True with no samples.
+    pub fn is_empty(&self) -> bool {
+        self.u.is_empty()
+    }
+    /// Length (s).
+    pub fn duration(&self) -> f64 {
+        self.len() as f64 * self.dt
+    }
+    /// Samples `a..b`.
+    pub fn slice(&self, a: usize, b: usize) -> Signals {
+        Signals {
+            dt: self.dt,
+            t0: self.t0 + a as f64 * self.dt,
+            u: self.u[a..b].to_vec(),
+            y: self.y[a..b].to_vec(),
+            r: self.r.as_ref().map(|r| r[a..b].to_vec()),
+        }
+    }
+}
+
+/// What resampling did.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct ResampleReport {
+    /// Per signal (`u`, `y`, `r`): its median rate (Hz).
+    pub rates_hz: Vec<(&'static str, f64)>,
+    /// Samples dropped as out of order, repeated or non-finite.
+    pub dropped: usize,
+    /// Gaps bridged by interpolation: (start s, length s, signal).
+    pub bridged: Vec<(f64, f64, &'static str)>,
+    /// The segment was cut at a longer gap: (start s, length s, signal).
+    pub cut_at: Option<(f64, f64, &'static str)>,
+    /// The resulting span (s).
+    pub span: (f64, f64),
+}
+
+/// Resamples `u`, `y` and `r` onto the input's median rate over `[from, to]` (within every
+/// signal's span). A gap longer than [`MAX_BRIDGED_GAP`] ends the segment (the longest piece is
+/// kept).
+pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -> Result<(Signals, ResampleReport)> {
+    let mut rep = ResampleReport::default();
+    let mut clean = |s: &Series, name: &'static str| -> Result<Series> {
+        let (c, d) = s.cleaned();
+        rep.dropped += d;
+        if c.t.len() < 16 {
+            return Err(Error::InvalidArgument(format!(
+                "{name}: {} usable samples, too few for a spectrum",
+                c.t.len()
+            )));
+        }
+        rep.rates_hz.push((name, 1.0 / c.median_dt().unwrap_or(f64::INFINITY)));
+        Ok(c)
+    };
+    let u = clean(u, "u")?;
+    let y = clean(y, "y")?;
+    let r = r.map(|r| clean(r, "r")).transpose()?;
+    let dt = u.median_dt().ok_or_else(|| Error::InvalidArgument("u: no increasing sample times".into()))?;
+    let mut lo = from.max(u.t[0]).max(y.t[0]);
+    let mut hi = to.min(*u.t.last().unwrap()).min(*y.t.last().unwrap());
+    if let Some(r) = &r {
+        lo = lo.max(r.t[0]);
+        hi = hi.min(*r.t.last().unwrap());
+    }
+    if !(hi > lo) {
+        return Err(Error::InvalidArgument(format!(
+            "the signals do not overlap in the chosen segment ([{lo:.3}, {hi:.3}] s)"
+        )));
+    }
+    // Gaps: bridged when short; otherwise the longest gap-free piece is kept.
+    let mut cuts: Vec<(f64, f64, &'static str)> = Vec::new();
+    let mut gaps = |s: &Series, name: &'static str| {
+        let md = s.median_dt().unwrap_or(dt);
+        for w in s.t.windows(2) {
+            let g = w[1] - w[0];
+            if g > 3.0 * md && w[1] > lo && w[0] < hi {
+                if g <= MAX_BRIDGED_GAP {
+                    rep.bridged.push((w[0], g, name));
+                } else {
+                    cuts.push((w[0], g, name));
+                }
+            }
+        }
+    };
+    gaps(&u, "u");
+    gaps(&y, "y");
+    if let Some(r) = &r {
+        gaps(r, "r");
+    }
+    if !cuts.is_empty() {
+        cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut edges = vec![lo];
+        for c in &cuts {
+            edges.push(c.0);
+            edges.push(c.0 + c.1);
+        }
+        edges.push(hi);
+        let (mut best, mut best_len) = ((lo, hi), -1.0);
+        for k in (0..edges.len()).step_by(2) {
+            let (a, b) = (edges[k].max(lo), edges[k + 1].min(hi));
+            if b - a > best_len {
+                best_len = b - a;
+                best = (a, b);
+            }
+        }
+        rep.cut_at = cuts.first().copied();
+        (lo, hi) = best;
+    }
+    let n = ((hi - lo) / dt).floor() as usize;
+    if n < 16 {
+        return Err(Error::InvalidArgument(format!("the segment has {n} samples at {dt} s, too few for a spectrum")));
+    }
+    let grid: Vec<f64> = (0..n).map(|k| lo + k as f64 * dt).collect();
+    let res = |s: &Series| -> Vec<f64> {
+        let mut h = 0;
+        grid.iter().map(|&t| s.at(t, &mut h)).collect()
+    };
+    rep.span = (lo, lo + n as f64 * dt);
+    Ok((Signals { dt, t0: lo, u: res(&u), y: res(&y), r: r.as_ref().map(res) }, rep))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resamples_onto_the_input_rate_and_bridges_short_gaps() {
+        let t: Vec<f64> = (0..1000).map(|k| k as f64 * 0.001).collect();
+        let u = Series::new(t.clone(), t.iter().map(|t| t.sin()).collect()).unwrap();
+        // y at 250 Hz, with a 20 ms gap.
+        let ty: Vec<f64> = (0..250).map(|k| k as f64 * 0.004).filter(|t| !(0.4..0.42).contains(t)).collect();
+        let y = Series::new(ty.clone(), ty.iter().map(|t| 2.0 * t).collect()).unwrap();
+        let (s, rep) = uniform(&u, &y, None, 0.0, 1.0).unwrap();
+        assert!((s.dt - 0.001).abs() < 1e-12);
+        assert_eq!(rep.bridged.len(), 1);
+        assert!(rep.cut_at.is_none());
+        for (k, &v) in s.y.iter().enumerate() {
+            assert!((v - 2.0 * (s.t0 + k as f64 * s.dt)).abs() < 1e-9, "linear data interpolate exactly");
+        }
+        // A 0.2 s gap cuts the segment to its longest piece.
+        let ty: Vec<f64> = (0..250).map(|k| k as f64 * 0.004).filter(|t| !(0.2..0.4).contains(t)).collect();
+        let y = Series::new(ty.clone(), ty.clone()).unwrap();
+        let (s, rep) = uniform(&u, &y, None, 0.0, 1.0).unwrap();
+        assert!(rep.cut_at.is_some() && s.t0 >= 0.39 && s.duration() > 0.5);
+    }
+}
