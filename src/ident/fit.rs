@@ -247,6 +247,107 @@ fn to_tf(p: &[f64], o: Order, sign: f64) -> Result<TransferFunction> {
         .with_delay(p[1].max(0.0))
 }
 
+/// A linear least-squares rational fit of `Ĝ(jω) e^{jωτ}` (Levy's method, re-weighted three
+/// times as Sanathanan & Koerner): `N(jω) − H(jω)(D(jω) − (jω)^n) = H(jω)(jω)^n` with `D`
+/// monic, each equation weighted by `√W_γ / |D_prev(jω)|`. Returns the start parameters, or
+/// `None` when the system is singular.
+fn levy_start(o: Order, d: &Data, pts_g: &[C64], tau: f64) -> Option<(Vec<f64>, f64)> {
+    let n = o.poles;
+    let m = o.zeros;
+    let nu = (m + 1) + n; // num coefficients b_0..b_m, den a_0..a_{n-1}
+    let mut wprev = vec![1.0; d.w.len()];
+    let mut coef = DVector::zeros(nu);
+    for _ in 0..3 {
+        let mut a = DMatrix::<f64>::zeros(2 * d.w.len(), nu);
+        let mut rhs = DVector::<f64>::zeros(2 * d.w.len());
+        for (i, (&w, &g)) in d.w.iter().zip(pts_g).enumerate() {
+            let s = C64::new(0.0, w);
+            let h = g * C64::from_polar(1.0, w * tau);
+            let wt = d.wt[i].sqrt() / wprev[i];
+            let mut row = Vec::with_capacity(nu);
+            for k in 0..=m {
+                row.push(s.powi(k as i32));
+            }
+            for k in 0..n {
+                row.push(-h * s.powi(k as i32));
+            }
+            let r = h * s.powi(n as i32);
+            for (j, c) in row.iter().enumerate() {
+                a[(2 * i, j)] = c.re * wt;
+                a[(2 * i + 1, j)] = c.im * wt;
+            }
+            rhs[2 * i] = r.re * wt;
+            rhs[2 * i + 1] = r.im * wt;
+        }
+        // Column scaling for conditioning.
+        let scale: Vec<f64> = (0..nu).map(|j| a.column(j).norm().max(1e-300)).collect();
+        for j in 0..nu {
+            let c = a.column(j) / scale[j];
+            a.set_column(j, &c);
+        }
+        let svd = a.svd(true, true);
+        let x = svd.solve(&rhs, 1e-12).ok()?;
+        coef = DVector::from_iterator(nu, (0..nu).map(|j| x[j] / scale[j]));
+        for (i, &w) in d.w.iter().enumerate() {
+            let s = C64::new(0.0, w);
+            let mut den = s.powi(n as i32);
+            for k in 0..n {
+                den += s.powi(k as i32) * coef[m + 1 + k];
+            }
+            wprev[i] = den.norm().max(1e-300);
+        }
+    }
+    // Descending-power polynomials.
+    let num: Vec<f64> = (0..=m).rev().map(|k| coef[k]).collect();
+    let mut den = vec![1.0];
+    den.extend((0..n).rev().map(|k| coef[m + 1 + k]));
+    let poles = crate::lti::poly::roots(&den).ok()?;
+    let zeros = if m > 0 { crate::lti::poly::roots(&num).ok()? } else { Vec::new() };
+    let mut p = vec![0.0, tau];
+    p.extend(sections_of(&poles, n)?);
+    p.extend(sections_of(&zeros, m)?);
+    // Gain and sign from the data at the band's start.
+    let sign = if (num[num.len() - 1] / den[den.len() - 1]) >= 0.0 { 1.0 } else { -1.0 };
+    let g0 = eval(&p, o, sign, d.w[0]);
+    p[0] = (d.mag_db[0] - 20.0 * g0.norm().log10()) / 20.0 * std::f64::consts::LN_10;
+    Some((p, sign))
+}
+
+/// Roots as section parameters (`ln ω, ln ζ` per pair, `ln p` for an odd one), reflected into
+/// the left half plane.
+fn sections_of(roots: &[C64], n: usize) -> Option<Vec<f64>> {
+    let mut reals: Vec<f64> = Vec::new();
+    let mut pairs: Vec<C64> = Vec::new();
+    for r in roots {
+        let r = C64::new(-r.re.abs().max(1e-3 * r.norm().max(1e-3)), r.im);
+        if r.im.abs() <= 1e-9 * r.norm() {
+            reals.push(-r.re);
+        } else if r.im > 0.0 {
+            pairs.push(r);
+        }
+    }
+    reals.sort_by(f64::total_cmp);
+    let mut out = Vec::new();
+    for c in pairs {
+        let w = c.norm();
+        out.push(w.ln());
+        out.push((-c.re / w).max(1e-3).ln());
+    }
+    let odd = if n % 2 == 1 { reals.pop() } else { None };
+    for pr in reals.chunks(2) {
+        if pr.len() < 2 {
+            return None;
+        }
+        let w = (pr[0] * pr[1]).sqrt();
+        out.push(w.ln());
+        out.push(((pr[0] + pr[1]) / (2.0 * w)).ln());
+    }
+    if let Some(p) = odd {
+        out.push(p.ln());
+    }
+    (out.len() == n).then_some(out)
+}
+
 /// How the delay is found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DelaySpec {
@@ -275,6 +376,7 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
         wt: sel.iter().map(|p| (1.58 * (1.0 - (-p.coherence * p.coherence).exp())).powi(2)).collect(),
     };
     let n = d.w.len();
+    let g_sel: Vec<C64> = sel.iter().map(|p| p.g).collect();
     let mut out = Vec::new();
     for &o in orders {
         if o.zeros >= o.poles {
@@ -283,20 +385,59 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
                 o.poles, o.zeros
             )));
         }
-        let mut best: Option<(Vec<f64>, f64, f64)> = None;
+        let mut starts: Vec<(Vec<f64>, f64)> = Vec::new();
+        // Linear fits over a grid of delays (0 to 40 ms), the best three refined.
+        let taus: Vec<f64> = match delay {
+            DelaySpec::Fixed(t) => vec![t],
+            DelaySpec::Auto => (0..=40).map(|k| k as f64 * 1e-3).collect(),
+        };
+        let mut linear: Vec<(f64, Vec<f64>, f64)> = taus
+            .iter()
+            .filter_map(|&t| levy_start(o, &d, &g_sel, t))
+            .map(|(p, sign)| (cost_of(&residuals(&p, o, sign, &d), n), p, sign))
+            .filter(|x| x.0.is_finite())
+            .collect();
+        linear.sort_by(|a, b| a.0.total_cmp(&b.0));
+        starts.extend(linear.into_iter().take(3).map(|(_, p, sg)| (p, sg)));
         for sign in [1.0, -1.0] {
-            for spread in [1.0, 0.5, 2.0, 0.25] {
+            for spread in [1.0, 0.25] {
                 let mut p0 = start(o, &d, spread, sign);
                 if let DelaySpec::Fixed(t) = delay {
                     p0[1] = t;
                 }
-                let (p, j) = minimise(p0, o, sign, &d, matches!(delay, DelaySpec::Auto));
-                if j.is_finite() && best.as_ref().is_none_or(|b| j < b.1) {
-                    best = Some((p, j, sign));
-                }
+                starts.push((p0, sign));
             }
         }
-        let (p, j, sign) = best.ok_or_else(|| Error::InvalidArgument("the fit did not converge".into()))?;
+        let mut best: Option<(Vec<f64>, f64, f64)> = None;
+        for (p0, sign) in starts {
+            let (p, j) = minimise(p0, o, sign, &d, matches!(delay, DelaySpec::Auto));
+            if j.is_finite() && best.as_ref().is_none_or(|b| j < b.1) {
+                best = Some((p, j, sign));
+            }
+        }
+        let (p, _, sign) = best.ok_or_else(|| Error::InvalidArgument("the fit did not converge".into()))?;
+        // One robust re-weighting: a point whose residual is over three times the median's
+        // (a bin spoiled by a dropout or a leakage spike) counts a tenth, and the fit is redone
+        // from the solution. The cost reported is over the re-weighted points.
+        let r = residuals(&p, o, sign, &d);
+        let per: Vec<f64> = (0..n).map(|i| r[2 * i].powi(2) + r[2 * i + 1].powi(2)).collect();
+        let mut sorted = per.clone();
+        sorted.sort_by(f64::total_cmp);
+        let med = sorted[n / 2].max(1e-12);
+        let (p, j, d2) = if per.iter().any(|&v| v > 9.0 * med) {
+            let d2 = Data {
+                w: d.w.clone(),
+                mag_db: d.mag_db.clone(),
+                ph_deg: d.ph_deg.clone(),
+                wt: d.wt.iter().zip(&per).map(|(&w, &v)| if v > 9.0 * med { 0.1 * w } else { w }).collect(),
+            };
+            let (p2, j2) = minimise(p, o, sign, &d2, matches!(delay, DelaySpec::Auto));
+            (p2, j2, Some(d2))
+        } else {
+            let j = cost_of(&r, n);
+            (p, j, None)
+        };
+        let _ = d2;
         let k = o.params() - usize::from(matches!(delay, DelaySpec::Fixed(_)));
         let nres = 2 * n;
         // Below J_FLOOR differences are estimator noise, not fit (0.1 dB, 0.6°): orders that reach
@@ -314,7 +455,14 @@ mod tests {
     fn points(g: &TransferFunction) -> Vec<FrdPoint> {
         crate::lti::log_grid(1.0, 150.0, 60)
             .into_iter()
-            .map(|w| FrdPoint { omega: w, g: g.freqresp(w), coherence: 0.95, random_error: 0.01 })
+            .map(|w| FrdPoint {
+                omega: w,
+                g: g.freqresp(w),
+                coherence: 0.95,
+                random_error: 0.01,
+                excitation: 1.0,
+                reference_ratio: 1.0,
+            })
             .collect()
     }
 

@@ -12,7 +12,7 @@
 //!    (or the user's); too narrow a band means too little excitation;
 //! 4. the fit ([`fit`]), every candidate order, the lowest information criterion chosen;
 //! 5. the variance accounted for (VAF) by the model driven by the measured input, on the last
-//!    [`HOLDOUT`] of the record, which the spectra did not use.
+//!    [`HOLDOUT`] of the record, which the spectra did not use, within the band.
 
 pub mod fit;
 pub mod signals;
@@ -36,7 +36,7 @@ pub const MIN_RECORD: f64 = 10.0;
 pub const MIN_BAND_RATIO: f64 = 4.0;
 /// Below this frequency (rad/s) the closed-loop estimate is biased too: `r` carries the
 /// attitude loop's feedback.
-pub const LOW_BIAS_BELOW: f64 = 8.0;
+pub const LOW_BIAS_BELOW: f64 = 10.0;
 
 /// Options of [`identify`].
 #[derive(Clone, Debug, PartialEq)]
@@ -179,9 +179,29 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
                 .into(),
         );
     }
+    let floor = if method == Method::ClosedLoop { LOW_BIAS_BELOW } else { 0.0 };
     let band = match opts.band {
         Some(b) => b,
         None => match coherent_band(&out.frd, opts.min_coherence, top) {
+            Some(b) if b.0 < floor && b.1 / floor >= MIN_BAND_RATIO => {
+                out.warnings.push(format!(
+                    "the coherent band starts at {} rad/s; the fit starts at {floor} rad/s, below which the closed-loop \
+                     estimate is biased (the rate setpoint carries the attitude loop's feedback); --band overrides",
+                    crate::fmt_short(b.0, 3)
+                ));
+                (floor, b.1)
+            }
+            Some(b) if b.1 / floor.max(1e-300) < MIN_BAND_RATIO && floor > 0.0 => {
+                out.unsupported = Some(Unsupported::Excitation {
+                    detail: format!(
+                        "the response is coherent only over {}-{} rad/s, below or just above {floor} rad/s, where the \
+                         closed-loop estimate is biased by the attitude loop's feedback in the rate setpoint",
+                        crate::fmt_short(b.0, 3),
+                        crate::fmt_short(b.1, 3)
+                    ),
+                });
+                return Ok(out);
+            }
             Some(b) => b,
             None => {
                 let best = out.frd.iter().map(|p| p.coherence).fold(0.0, f64::max);
@@ -200,7 +220,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     if !(band.0 > 0.0 && band.1 > band.0) {
         return Err(Error::InvalidArgument(format!("band {}:{} rad/s must have 0 < LO < HI", band.0, band.1)));
     }
-    if band.0 < LOW_BIAS_BELOW && method == Method::ClosedLoop {
+    if band.0 < LOW_BIAS_BELOW && method == Method::ClosedLoop && opts.band.is_some() {
         out.warnings.push(format!(
             "the band starts at {} rad/s: below about {LOW_BIAS_BELOW} rad/s the closed-loop estimate is biased too (the \
              rate setpoint carries the attitude loop's feedback); give --band {LOW_BIAS_BELOW}:{} to exclude it",
@@ -237,8 +257,8 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             crate::fmt_short(tau * 1e3, 4)
         ));
     }
-    // Validation on the held-out segment.
-    let (vaf, series) = vaf(&best.model, &hold)?;
+    // Validation on the held-out segment, in the band.
+    let (vaf, series) = vaf(&best.model, &hold, band)?;
     out.vaf_percent = Some(vaf);
     out.validation = series;
     if vaf < 50.0 {
@@ -251,13 +271,24 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     Ok(out)
 }
 
-/// The longest run of points with coherence ≥ `min` below `top`, if it spans at least
-/// [`MIN_BAND_RATIO`].
+/// A point is excited only when the reference's power is at least this share of the output's
+/// ([`FrdPoint::reference_ratio`]): below it `r` is the attitude loop's feedback, not a sweep.
+pub const MIN_REFERENCE_RATIO: f64 = 0.1;
+
+/// A point is excited when its excitation (`ω Φ_ii`) is at least this share of the largest
+/// below the top of the band.
+pub const EXCITED_SHARE: f64 = 0.02;
+
+/// The longest run of points that are excited and have coherence ≥ `min`, below `top`, if it
+/// spans at least [`MIN_BAND_RATIO`]. Coherence alone is not enough: where the sweep never went,
+/// the reference carries only the attitude loop's feedback and `Φ_ry/Φ_ru` tends to `−1/C`
+/// with a high coherence.
 pub fn coherent_band(pts: &[FrdPoint], min: f64, top: f64) -> Option<(f64, f64)> {
+    let peak = pts.iter().filter(|p| p.omega <= top).map(|p| p.excitation).fold(0.0, f64::max);
     let mut best: Option<(f64, f64)> = None;
     let mut run: Option<(f64, f64)> = None;
     for p in pts.iter().filter(|p| p.omega <= top) {
-        if p.coherence >= min {
+        if p.coherence >= min && p.excitation >= EXCITED_SHARE * peak && p.reference_ratio >= MIN_REFERENCE_RATIO {
             run = Some(run.map_or((p.omega, p.omega), |r| (r.0, p.omega)));
             if let Some(r) = run {
                 if best.is_none_or(|b| r.1 / r.0 > b.1 / b.0) {
@@ -274,9 +305,11 @@ pub fn coherent_band(pts: &[FrdPoint], min: f64, top: f64) -> Option<(f64, f64)>
 /// `(t, y, ŷ)`: time, measured and simulated output.
 pub type Sample3 = (f64, f64, f64);
 
-/// VAF (%) of `model` driven by the record's input against its output, linear trends removed,
-/// the first second (the model's transient from rest) left out; and the series `(t, y, ŷ)`.
-pub fn vaf(model: &TransferFunction, rec: &Signals) -> Result<(f64, Vec<Sample3>)> {
+/// VAF (%) of `model` driven by the record's input against its output, both restricted to
+/// `band` (the model holds there only; outside it the loop's disturbance response, which a
+/// model driven by `u` cannot reproduce, dominates), after the first second (the model's
+/// transient from rest); and the band-limited series `(t, y, ŷ)`.
+pub fn vaf(model: &TransferFunction, rec: &Signals, band: (f64, f64)) -> Result<(f64, Vec<Sample3>)> {
     let g = TransferFunction::new(model.num().to_vec(), model.den().to_vec())?;
     let mut plant = crate::sim::plant::AxisDynamics::new(&g, model.delay(), rec.dt)?;
     let mut sim = Vec::with_capacity(rec.len());
@@ -285,24 +318,61 @@ pub fn vaf(model: &TransferFunction, rec: &Signals) -> Result<(f64, Vec<Sample3>
         plant.step(u);
     }
     let skip = ((1.0 / rec.dt) as usize).min(rec.len() / 4);
-    let detrend = |x: &[f64]| -> Vec<f64> {
-        let n = x.len() as f64;
-        let tm = (n - 1.0) / 2.0;
-        let xm = x.iter().sum::<f64>() / n;
-        let (mut sxy, mut sxx) = (0.0, 0.0);
-        for (k, &v) in x.iter().enumerate() {
-            sxy += (k as f64 - tm) * (v - xm);
-            sxx += (k as f64 - tm).powi(2);
-        }
-        let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-        x.iter().enumerate().map(|(k, &v)| v - xm - b * (k as f64 - tm)).collect()
-    };
-    let y = detrend(&rec.y[skip..]);
-    let s = detrend(&sim[skip..]);
+    let y = band_limited(&rec.y[skip..], rec.dt, band);
+    let s = band_limited(&sim[skip..], rec.dt, band);
     let var = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
     let err: Vec<f64> = y.iter().zip(&s).map(|(a, b)| a - b).collect();
     let vaf = if var(&y) > 0.0 { (1.0 - var(&err) / var(&y)).max(0.0) * 100.0 } else { 0.0 };
     let t0 = rec.t0 + skip as f64 * rec.dt;
     let series = y.iter().zip(&s).enumerate().map(|(k, (&a, &b))| (t0 + k as f64 * rec.dt, a, b)).collect();
     Ok((vaf, series))
+}
+
+/// `x` with its Fourier components outside `band` (rad/s) removed (zero phase), after its
+/// linear trend is removed and its ends are tapered (a Tukey window, 10 % each side), so that
+/// the wrap-around of the finite record does not leak low frequencies into the band.
+fn band_limited(x: &[f64], dt: f64, band: (f64, f64)) -> Vec<f64> {
+    let n = x.len();
+    if n < 4 {
+        return x.to_vec();
+    }
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+    let nf = n as f64;
+    let tm = (nf - 1.0) / 2.0;
+    let xm = x.iter().sum::<f64>() / nf;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, &v) in x.iter().enumerate() {
+        sxy += (k as f64 - tm) * (v - xm);
+        sxx += (k as f64 - tm).powi(2);
+    }
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let edge = (0.1 * nf).max(1.0);
+    let mut buf: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let kk = k as f64;
+            let w = if kk < edge {
+                0.5 - 0.5 * (std::f64::consts::PI * kk / edge).cos()
+            } else if kk > nf - 1.0 - edge {
+                0.5 - 0.5 * (std::f64::consts::PI * (nf - 1.0 - kk) / edge).cos()
+            } else {
+                1.0
+            };
+            (v - xm - b * (kk - tm)) * w
+        })
+        .collect();
+    let mut spec = fwd.make_output_vec();
+    fwd.process(&mut buf, &mut spec).expect("lengths from the plan");
+    let dw = 2.0 * std::f64::consts::PI / (n as f64 * dt);
+    for (k, c) in spec.iter_mut().enumerate() {
+        let w = k as f64 * dw;
+        if w < band.0 || w > band.1 {
+            *c = crate::linalg::C64::new(0.0, 0.0);
+        }
+    }
+    let mut out = inv.make_output_vec();
+    inv.process(&mut spec, &mut out).expect("lengths from the plan");
+    out.iter().map(|v| v / n as f64).collect()
 }

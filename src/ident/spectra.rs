@@ -3,8 +3,8 @@
 //!
 //! Each window length `T_w` (Hann window, 50 % overlap, linear trend removed per window) gives
 //! spectra at its bins; on each point of an output grid (log-spaced) the bins within half a grid
-//! step are averaged, then the window lengths that resolve the point (`ω ≥ 4π/T_w`, two cycles per
-//! window) are combined with inverse-variance weights from the random error
+//! step are averaged, then the window lengths that resolve the point (bins at most `ω/16` apart;
+//! the longest window also below that, down to two cycles) are combined with inverse-variance weights from the random error
 //! `ε ≈ √(1 − γ²)/(|γ| √(2 n_d))` (Bendat & Piersol; `n_d` the number of averages).
 //!
 //! With the reference `r` logged, the estimate is `G = Φ_ry/Φ_ru`: `r` is uncorrelated with the
@@ -29,6 +29,14 @@ pub struct FrdPoint {
     pub coherence: f64,
     /// Random error of `|G|` (relative), from the coherence and the number of averages.
     pub random_error: f64,
+    /// The excitation there: `ω Φ_ii(ω)` of the instrument (`r`, or `u` for the direct
+    /// estimate), the power per unit of log frequency (flat for a logarithmic sweep).
+    pub excitation: f64,
+    /// `Φ_rr/Φ_yy`: the reference's power against the output's (∞ for the direct estimate).
+    /// A swept reference is at least comparable to the rate it drives (`1/|T|²` ≥ 1 below the
+    /// crossover); a reference that is only the attitude loop's feedback, `r = −K̃_R y/s`, is
+    /// `(K̃_R/ω)²`, far below 1 in the band.
+    pub reference_ratio: f64,
 }
 
 /// Options of [`frequency_response`].
@@ -172,9 +180,12 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
         let w = lo * ratio.powi(i as i32);
         let (wa, wb) = (w / ratio.sqrt(), w * ratio.sqrt());
         let (mut num, mut den) = (C64::new(0.0, 0.0), 0.0);
-        let mut best: Option<(f64, f64)> = None; // (random error, coherence)
-        for wl in &windows {
-            if w < 2.0 * wl.df {
+        let mut best: Option<(f64, f64, f64, f64)> = None; // (random error, coherence, excitation, ratio)
+        for (iw, wl) in windows.iter().enumerate() {
+            // A window resolves ω when its bins are 1/16 of ω apart or closer (the longest window
+            // covers the lowest frequencies with two cycles): coarser bins smear a lightly
+            // damped mode.
+            if w < if iw == 0 { 2.0 } else { 16.0 } * wl.df {
                 continue;
             }
             let ka = ((wa / wl.df).ceil() as usize).max(1);
@@ -191,7 +202,10 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
             let sum = |v: &[f64]| v[ka..=kb].iter().sum::<f64>();
             let sumc = |v: &[C64]| v[ka..=kb].iter().sum::<C64>();
             let nd = (wl.n_avg * (kb - ka + 1)) as f64;
-            let (g, coh) = match method {
+            // Power spectral density scale of this window: Σ|X|²·dt/(n_avg·n·bins·Σw²/n).
+            let nw = (2.0 * std::f64::consts::PI / (wl.df * sig.dt)).round();
+            let psd = |x: f64| x * sig.dt / ((wl.n_avg * (kb - ka + 1)) as f64 * 0.375 * nw);
+            let (g, coh, exc, ratio) = match method {
                 Method::ClosedLoop => {
                     let (srr, suu, syy) = (sum(&wl.s_rr), sum(&wl.s_uu), sum(&wl.s_yy));
                     let (sru, sry) = (sumc(&wl.s_ru), sumc(&wl.s_ry));
@@ -200,14 +214,14 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
                     }
                     let c_ru = sru.norm_sqr() / (srr * suu);
                     let c_ry = sry.norm_sqr() / (srr * syy);
-                    (sry / sru, c_ru.min(c_ry))
+                    (sry / sru, c_ru.min(c_ry), w * psd(srr), srr / syy.max(1e-300))
                 }
                 Method::Direct => {
                     let (suu, syy, suy) = (sum(&wl.s_uu), sum(&wl.s_yy), sumc(&wl.s_uy));
                     if suu == 0.0 {
                         continue;
                     }
-                    (suy / suu, suy.norm_sqr() / (suu * syy))
+                    (suy / suu, suy.norm_sqr() / (suu * syy), w * psd(suu), f64::INFINITY)
                 }
             };
             if !(g.re.is_finite() && g.im.is_finite() && coh.is_finite()) {
@@ -219,11 +233,18 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
             num += g * wgt;
             den += wgt;
             if best.is_none_or(|b| eps < b.0) {
-                best = Some((eps, coh));
+                best = Some((eps, coh, exc, ratio));
             }
         }
-        if let Some((eps, coh)) = best {
-            out.push(FrdPoint { omega: w, g: num / den, coherence: coh, random_error: eps });
+        if let Some((eps, coh, exc, ratio)) = best {
+            out.push(FrdPoint {
+                omega: w,
+                g: num / den,
+                coherence: coh,
+                random_error: eps,
+                excitation: exc,
+                reference_ratio: ratio,
+            });
         }
     }
     if out.len() < 5 {

@@ -5,6 +5,7 @@
 //! [`frequency`], [`time`] and [`sweep`] turn computed responses into figures.
 
 pub mod frequency;
+pub mod ident;
 pub mod sweep;
 pub mod time;
 

@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 
 pub mod dd;
+pub mod flight;
+pub mod ulog_writer;
 
 use attune::lti::StateSpace;
 use nalgebra::DMatrix;

@@ -1,6 +1,5 @@
 # attune 0.1.0: cascade law tuned in the PX4 loop, requirement(s) lbw; model(s) data/pitch.toml
 # PX4 parameters as of release 1.15; the loop was modelled with:
-#   MC_PITCHRATE_FF = 0 1/(rad/s) (default)
 #   IMU_GYRO_CUTOFF = 40 Hz (default)
 #   IMU_DGYRO_CUTOFF = 30 Hz (default)
 #   IMU_GYRO_NF0_FRQ = 0 Hz (default)
@@ -18,3 +17,11 @@ param set MC_PITCHRATE_P 0.1928185
 param set MC_PITCHRATE_I 0.3858446
 param set MC_PITCHRATE_D 0.005082899
 param set MC_PITCHRATE_K 1.0
+param set IMU_GYRO_CUTOFF 40.0
+param set IMU_DGYRO_CUTOFF 30.0
+param set IMU_GYRO_NF0_FRQ 0.0
+param set IMU_GYRO_NF0_BW 20.0
+param set IMU_GYRO_NF1_FRQ 0.0
+param set IMU_GYRO_NF1_BW 20.0
+param set IMU_GYRO_RATEMAX 400
+param set IMU_INTEG_RATE 200

@@ -126,6 +126,61 @@ pub enum Command {
     /// Exit status: 0 stable with J_R <= 1 and J_S <= 1; 1 stable, J_R <= 1 but J_S > 1;
     /// 3 unstable or J_R > 1; 2 bad input.
     Analyze(Box<AnalyzeArgs>),
+    /// Identify one axis's rate model from a flight log (PX4 ULog or CSV).
+    ///
+    /// The non-parametric frequency response (Welch spectra over several window lengths; with
+    /// the logged rate setpoint r as instrument, G = Φ_ry/Φ_ru, unbiased under feedback), its
+    /// coherence and valid band, then a transfer function with delay fitted on the band
+    /// (CIFER's cost, stable poles, minimum-phase zeros, the order chosen by an information
+    /// criterion), checked on the last 20 % of the segment. Fly a chirp on the rate setpoint of
+    /// the axis in rate mode and log at full rate (PX4: SDLOG_PROFILE bits 3 or 4):
+    ///
+    ///     tune identify flight.ulg --axis pitch --from 20 --to 110 -o pitch.toml --plot figs
+    ///
+    /// Exit status: 0 model written; 2 bad input (a missing topic or column, an unreadable
+    /// file); 3 the data cannot support a model (too little excitation or coherence, a sample
+    /// rate too low for the band, too short a segment): the message says what to fly or log.
+    Identify(Box<IdentifyArgs>),
+}
+
+#[derive(Args, Debug)]
+pub struct IdentifyArgs {
+    /// The flight log: a PX4 ULog (.ulg) or a CSV with a header (time_s,u,y[,r] by default).
+    #[arg(value_name = "LOG")]
+    pub log: PathBuf,
+    /// The axis to identify.
+    #[arg(long, value_enum)]
+    pub axis: AxisArg,
+    /// Start of the segment (s, in the log's time).
+    #[arg(long, value_name = "S")]
+    pub from: Option<f64>,
+    /// End of the segment (s).
+    #[arg(long, value_name = "S")]
+    pub to: Option<f64>,
+    /// The fit band LO:HI (rad/s); default: where the coherence is >= 0.6, below Nyquist/3.
+    #[arg(long, value_name = "LO:HI")]
+    pub band: Option<String>,
+    /// Model order: auto (search 2/0 ... 5/2) or NP/NZ, e.g. 3/1.
+    #[arg(long, default_value = "auto", value_name = "auto|NP/NZ")]
+    pub order: String,
+    /// Delay: auto (fitted) or a value in seconds.
+    #[arg(long, default_value = "auto", value_name = "auto|SECONDS")]
+    pub delay: String,
+    /// CSV column names: time=..,u=..,y=..,r=.. (defaults time_s, u, y, r).
+    #[arg(long, value_name = "time=..,u=..,y=..,r=..")]
+    pub columns: Option<String>,
+    /// Write the model file (what `tune` reads).
+    #[arg(short = 'o', long = "output", value_name = "MODEL.toml")]
+    pub output: Option<PathBuf>,
+    /// Write the measured response as an [frd] CSV (omega_rad_s, mag_db, phase_deg, coherence).
+    #[arg(long, value_name = "FRD.csv")]
+    pub frd: Option<PathBuf>,
+    /// Write bode.svg and validation.svg into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Report format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }
 
 #[derive(Args, Debug)]

@@ -15,6 +15,7 @@ macro_rules! eprintln {
 mod autopilot;
 mod cli;
 mod cmd_analyze;
+mod cmd_identify;
 mod cmd_norm;
 mod cmd_simulate;
 mod cmd_sweep;
@@ -28,6 +29,7 @@ mod plots;
 mod report;
 mod robust;
 mod setup;
+mod ulog;
 
 use clap::Parser;
 use exit::{CliError, Exit};
@@ -40,6 +42,7 @@ fn run() -> anyhow::Result<Exit> {
         Some(cli::Command::Analyze(a)) => cmd_analyze::run(a),
         Some(cli::Command::Simulate(a)) => cmd_simulate::run(a),
         Some(cli::Command::Sweep(a)) => cmd_sweep::run(a),
+        Some(cli::Command::Identify(a)) => cmd_identify::run(a),
         None => cmd_tune::run(&cli.tune),
     }
 }

@@ -1,0 +1,437 @@
+//! `tune identify`: a flight log in, a model file out.
+
+use crate::cli::{Format, IdentifyArgs};
+use crate::exit::{bad_input, failure, Exit};
+use crate::fmt::num;
+use crate::io::{read_text, write_atomic};
+use anyhow::Result;
+use attune::ident::{identify, uniform, DelaySpec, Identification, IdentifyOptions, Order, Series};
+use serde_json::json;
+use std::path::Path;
+use std::time::Instant;
+
+/// What was read, for the report and the model file.
+struct Source {
+    /// (signal, description) pairs.
+    signals: Vec<(String, String)>,
+    includes: Vec<&'static str>,
+    warnings: Vec<String>,
+    landed: Vec<(f64, bool)>,
+}
+
+fn parse_band(s: &str) -> Result<(f64, f64)> {
+    let (a, b) = s.split_once(':').ok_or_else(|| bad_input(format!("--band: expected LO:HI in rad/s, got `{s}`")))?;
+    let (a, b): (f64, f64) = (
+        a.trim().parse().map_err(|_| bad_input(format!("--band: `{a}` is not a number")))?,
+        b.trim().parse().map_err(|_| bad_input(format!("--band: `{b}` is not a number")))?,
+    );
+    if !(a > 0.0 && b > a && b.is_finite()) {
+        return Err(bad_input(format!("--band: need 0 < LO < HI, got {a}:{b}")));
+    }
+    Ok((a, b))
+}
+
+fn parse_order(s: &str) -> Result<Option<Order>> {
+    if s == "auto" {
+        return Ok(None);
+    }
+    let bad = || bad_input(format!("--order: expected auto or NP/NZ (e.g. 3/1, poles 1-8, fewer zeros), got `{s}`"));
+    let (p, z) = s.split_once('/').ok_or_else(bad)?;
+    let (p, z): (usize, usize) = (p.trim().parse().map_err(|_| bad())?, z.trim().parse().map_err(|_| bad())?);
+    if !(1..=8).contains(&p) || z >= p {
+        return Err(bad());
+    }
+    Ok(Some(Order { poles: p, zeros: z }))
+}
+
+fn parse_delay(s: &str) -> Result<DelaySpec> {
+    if s == "auto" {
+        return Ok(DelaySpec::Auto);
+    }
+    let v: f64 = s.parse().map_err(|_| bad_input(format!("--delay: expected auto or seconds, got `{s}`")))?;
+    if !(v.is_finite() && (0.0..=0.2).contains(&v)) {
+        let hint = if v > 0.2 && v <= 200.0 { " (milliseconds typed as seconds?)" } else { "" };
+        return Err(bad_input(format!("--delay: {v} s must be in [0, 0.2]{hint}")));
+    }
+    Ok(DelaySpec::Fixed(v))
+}
+
+fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Option<Series>, Source)> {
+    let mut names = [("time", "time_s".to_string()), ("u", "u".into()), ("y", "y".into()), ("r", "r".into())];
+    let mut r_given = false;
+    for item in columns.into_iter().flat_map(|c| c.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+        let (k, v) = item.split_once('=').ok_or_else(|| bad_input(format!("--columns `{item}`: expected KEY=NAME")))?;
+        let slot = names
+            .iter_mut()
+            .find(|n| n.0 == k.trim())
+            .ok_or_else(|| bad_input(format!("--columns: `{k}` is not one of time, u, y, r")))?;
+        slot.1 = v.trim().to_string();
+        r_given |= k.trim() == "r";
+    }
+    let text = read_text(path)?;
+    let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let header: Vec<String> =
+        rdr.headers().map_err(|e| bad_input(format!("{}: {e}", path.display())))?.iter().map(String::from).collect();
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let idx: Vec<Option<usize>> = names.iter().map(|n| col(&n.1)).collect();
+    for (k, (key, name)) in names.iter().enumerate().take(3) {
+        if idx[k].is_none() {
+            return Err(bad_input(format!(
+                "{}: no column `{name}` for {key} (the header has {}); map it with --columns {key}=NAME",
+                path.display(),
+                header.join(", ")
+            )));
+        }
+    }
+    if r_given && idx[3].is_none() {
+        return Err(bad_input(format!("{}: no column `{}` for r", path.display(), names[3].1)));
+    }
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for (line, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+        for k in 0..4 {
+            if let Some(i) = idx[k] {
+                let f = rec.get(i).unwrap_or("");
+                let v: f64 = f.parse().map_err(|_| {
+                    bad_input(format!("{}: line {}: {} `{f}` is not a number", path.display(), line + 2, names[k].1))
+                })?;
+                cols[k].push(v);
+            }
+        }
+    }
+    let t = cols[0].clone();
+    let s = |v: &Vec<f64>| Series { t: t.clone(), v: v.clone() };
+    let r = idx[3].map(|_| s(&cols[3]));
+    let mut signals = vec![("u".to_string(), names[1].1.clone()), ("y".into(), names[2].1.clone())];
+    if r.is_some() {
+        signals.push(("r".into(), names[3].1.clone()));
+    }
+    Ok((
+        s(&cols[1]),
+        s(&cols[2]),
+        r,
+        Source { signals, includes: Vec::new(), warnings: Vec::new(), landed: Vec::new() },
+    ))
+}
+
+fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
+    let l = crate::ulog::read(path, axis).map_err(bad_input)?;
+    let mut warnings = Vec::new();
+    if l.dropout_ms > 0 {
+        warnings.push(format!("the log has dropouts: {} ms of data lost", l.dropout_ms));
+    }
+    if let Some(why) = &l.incomplete {
+        warnings.push(format!("the log does not end cleanly ({why}): its valid part is used"));
+    }
+    let mut includes = Vec::new();
+    let mut signals = Vec::new();
+    for (k, (topic, field, stamped)) in l.sources.iter().enumerate() {
+        let role = ["u", "y", "r"][k];
+        signals
+            .push((role.to_string(), format!("{topic}.{field}{}", if *stamped { " at timestamp_sample" } else { "" })));
+        if role == "u" && !stamped {
+            warnings.push(format!(
+                "{topic} has no timestamp_sample: stamped at publication, the identified delay is off by the computation time"
+            ));
+        }
+        if role == "u" && *stamped {
+            includes.push("sampling");
+        }
+        if role == "y" && topic == "vehicle_angular_velocity" {
+            includes.push("gyro_filter");
+        }
+    }
+    if let Some(sdlog) = l.params.get("SDLOG_PROFILE") {
+        let p = *sdlog as i64;
+        if p & (8 | 16) == 0 {
+            warnings.push(format!(
+                "SDLOG_PROFILE = {p}: neither the system-identification (8) nor the high-rate (16) profile is on, so the rate \
+                 topics are logged at 50 Hz"
+            ));
+        }
+    }
+    Ok((l.u, l.y, l.r, Source { signals, includes, warnings, landed: l.landed }))
+}
+
+pub fn run(a: &IdentifyArgs) -> Result<Exit> {
+    let outputs: Vec<&Path> = [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().collect();
+    crate::io::refuse_clobber(&outputs, &[a.log.as_path()])?;
+    let band = a.band.as_deref().map(parse_band).transpose()?;
+    let order = parse_order(&a.order)?;
+    let delay = parse_delay(&a.delay)?;
+    for (name, v) in [("--from", a.from), ("--to", a.to)] {
+        if v.is_some_and(|x| !x.is_finite() || x < 0.0) {
+            return Err(bad_input(format!("{name}: must be a finite time >= 0 s")));
+        }
+    }
+    if let (Some(f), Some(t)) = (a.from, a.to) {
+        if t <= f {
+            return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
+        }
+    }
+    let axis: attune::spec::Axis = a.axis.into();
+    let t0 = Instant::now();
+    let head = std::fs::read(&a.log).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
+    let is_ulog = head.starts_with(b"ULog");
+    if !is_ulog && a.log.extension().is_some_and(|e| e == "ulg") {
+        return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", a.log.display())));
+    }
+    if is_ulog && a.columns.is_some() {
+        return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
+    }
+    drop(head);
+    let (u, y, r, mut src) =
+        if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
+    let (sig, rep) = uniform(&u, &y, r.as_ref(), a.from.unwrap_or(f64::NEG_INFINITY), a.to.unwrap_or(f64::INFINITY))
+        .map_err(|e| bad_input(format!("{}: {e}", a.log.display())))?;
+    let mut warnings = std::mem::take(&mut src.warnings);
+    let mut notes = vec![format!(
+        "resampled onto the input's {} Hz (rates: {})",
+        num(1.0 / sig.dt, 4),
+        rep.rates_hz.iter().map(|(n, h)| format!("{n} {} Hz", num(*h, 4))).collect::<Vec<_>>().join(", ")
+    )];
+    if rep.dropped > 0 {
+        notes.push(format!("{} samples dropped (out of order, repeated or not finite)", rep.dropped));
+    }
+    if !rep.bridged.is_empty() {
+        warnings.push(format!(
+            "{} gap(s) of up to {} ms interpolated across (the first at {} s in {})",
+            rep.bridged.len(),
+            num(rep.bridged.iter().map(|g| g.1).fold(0.0, f64::max) * 1e3, 3),
+            num(rep.bridged[0].0, 5),
+            rep.bridged[0].2
+        ));
+    }
+    if let Some((t, g, s)) = rep.cut_at {
+        warnings.push(format!(
+            "a {} s gap in {s} at {} s: the longest piece without one, {}-{} s, is used",
+            num(g, 3),
+            num(t, 5),
+            num(rep.span.0, 5),
+            num(rep.span.1, 5)
+        ));
+    }
+    if src.landed.iter().any(|&(t, l)| l && t >= rep.span.0 && t <= rep.span.1) {
+        warnings.push(format!(
+            "the vehicle is landed during part of {}-{} s: exclude the ground and the take-off with --from/--to",
+            num(rep.span.0, 5),
+            num(rep.span.1, 5)
+        ));
+    }
+    let opts = IdentifyOptions { band, order, delay, ..IdentifyOptions::default() };
+    let id = identify(&sig, &opts).map_err(|e| bad_input(format!("{}: {e}", a.log.display())))?;
+    warnings.extend(id.warnings.iter().cloned());
+    let seconds = t0.elapsed().as_secs_f64();
+    let verdict = match (&id.unsupported, &id.model) {
+        (Some(u), _) => format!("not identifiable: {}", u.message()),
+        (None, Some(_)) if id.method == attune::ident::Method::Direct => {
+            "unverified: direct estimate without a reference".into()
+        }
+        (None, Some(_)) => "identified".into(),
+        (None, None) => "not identifiable".into(),
+    };
+    let status = if id.model.is_some() { Exit::Ok } else { Exit::Infeasible };
+    if let Some(dir) = &a.plot {
+        write_plots(dir, &id, &a.log, axis)?;
+    }
+    if let Some(m) = &id.model {
+        if let Some(p) = &a.output {
+            write_atomic(p, model_file(a, &id, m, &sig, &src).as_bytes())?;
+        }
+        if let Some(p) = &a.frd {
+            write_atomic(p, frd_csv(&id).as_bytes())?;
+        }
+    }
+    let out = match a.format {
+        Format::Json => {
+            let m = id.model.as_ref();
+            let v = json!({
+                "axis": axis.name(),
+                "model": m.map(|m| json!({"num": m.model.num(), "den": m.model.den(), "delay_s": m.model.delay(),
+                    "order": format!("{}/{}", m.order.poles, m.order.zeros)})),
+                "band_rad_s": id.band.map(|b| [b.0, b.1]),
+                "sample_rate_hz": 1.0 / sig.dt,
+                "segment_s": [rep.span.0, rep.span.1],
+                "holdout_s": [id.holdout_s.0, id.holdout_s.1],
+                "method": id.method.name(),
+                "coherence_min": id.coherence_min,
+                "fit_cost": m.map(|m| m.cost),
+                "vaf_percent": id.vaf_percent,
+                "frd_points": id.frd.len(),
+                "candidates": id.candidates.iter().map(|c| json!({"order": format!("{}/{}", c.order.poles, c.order.zeros),
+                    "cost": c.cost, "criterion": c.criterion})).collect::<Vec<_>>(),
+                "signals": src.signals.iter().map(|(k, v)| json!({"role": k, "source": v})).collect::<Vec<_>>(),
+                "includes": src.includes,
+                "verdict": verdict,
+                "warnings": warnings,
+                "notes": notes,
+                "seconds": seconds,
+            });
+            serde_json::to_string_pretty(&v)? + "\n"
+        }
+        Format::Text => text(a, &id, &sig, &rep, &src, &verdict, &warnings, &notes, seconds),
+    };
+    crate::io::emit(None, &out)?;
+    if let Some(u) = &id.unsupported {
+        eprintln!("error: {}: {}", a.log.display(), u.message());
+        for p in outputs {
+            eprintln!("error: not writing {}: the data do not support a model (exit 3)", p.display());
+        }
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(status)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn text(
+    a: &IdentifyArgs,
+    id: &Identification,
+    sig: &attune::ident::Signals,
+    rep: &attune::ident::ResampleReport,
+    src: &Source,
+    verdict: &str,
+    warnings: &[String],
+    notes: &[String],
+    seconds: f64,
+) -> String {
+    let mut s = format!("identification of the {} axis from {}\n", a.axis_name(), a.log.display());
+    for (k, v) in &src.signals {
+        s += &format!("signal     {k} = {v}\n");
+    }
+    s += &format!(
+        "segment    {}-{} s at {} Hz; the last {} s ({}-{} s) held out for validation\n",
+        num(rep.span.0, 5),
+        num(rep.span.1, 5),
+        num(1.0 / sig.dt, 4),
+        num(id.holdout_s.1 - id.holdout_s.0, 3),
+        num(id.holdout_s.0, 5),
+        num(id.holdout_s.1, 5)
+    );
+    s += &format!("method     {} ({} frequency points)\n", id.method.name(), id.frd.len());
+    if let Some(b) = id.band {
+        s += &format!(
+            "band       {}-{} rad/s, coherence >= {}\n",
+            num(b.0, 4),
+            num(b.1, 4),
+            id.coherence_min.map_or("-".into(), |c| num(c, 3))
+        );
+    }
+    if let Some(m) = &id.model {
+        let f = |v: &[f64]| v.iter().map(|x| num(*x, 6)).collect::<Vec<_>>().join(", ");
+        s += &format!(
+            "model      {}/{}: num [{}], den [{}], delay {} ms\n",
+            m.order.poles,
+            m.order.zeros,
+            f(m.model.num()),
+            f(m.model.den()),
+            num(m.model.delay() * 1e3, 4)
+        );
+        s += &format!(
+            "fit        J = {} (CIFER cost; below 100 is good); VAF {}% on the held-out segment\n",
+            num(m.cost, 4),
+            id.vaf_percent.map_or("-".into(), |v| num(v, 3))
+        );
+        let others: Vec<String> = id
+            .candidates
+            .iter()
+            .skip(1)
+            .take(4)
+            .map(|c| format!("{}/{} J {}", c.order.poles, c.order.zeros, num(c.cost, 3)))
+            .collect();
+        if !others.is_empty() {
+            s += &format!("orders     chosen by the information criterion over J; next: {}\n", others.join(", "));
+        }
+    }
+    s += &format!("verdict    {verdict}\n");
+    for n in notes {
+        s += &format!("note       {n}\n");
+    }
+    for w in warnings {
+        s += &format!("warning    {w}\n");
+    }
+    s += &format!("time       {:.0} ms\n", seconds * 1e3);
+    s
+}
+
+fn model_file(
+    a: &IdentifyArgs,
+    id: &Identification,
+    m: &attune::ident::Fitted,
+    sig: &attune::ident::Signals,
+    src: &Source,
+) -> String {
+    let list = |v: &[f64]| format!("[{}]", v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", "));
+    let mut s = format!(
+        "# written by tune identify {} from {}\n# normalised torque command -> {} rate (rad/s)\n",
+        env!("CARGO_PKG_VERSION"),
+        a.log.display(),
+        a.axis_name()
+    );
+    s += &format!("name = {}\n", toml::Value::String(format!("{} (identified)", a.axis_name())));
+    s += &format!("axis = \"{}\"\n", a.axis_name());
+    if !src.includes.is_empty() {
+        s += &format!(
+            "# the logged output and stamps already contain these autopilot elements (tune --autopilot adds the others)\nincludes = [{}]\n",
+            src.includes.iter().map(|i| format!("\"{i}\"")).collect::<Vec<_>>().join(", ")
+        );
+    }
+    s += &format!(
+        "\n[tf]\nnum = {}\nden = {}\ndelay = {:e}\n",
+        list(m.model.num()),
+        list(m.model.den()),
+        m.model.delay()
+    );
+    let b = id.band.unwrap_or((0.0, 0.0));
+    s += &format!(
+        "\n[identification]\nsource = {}\nsignals = [{}]\nsegment_s = [{}, {}]\nband_rad_s = [{}, {}]\nmethod = \"{}\"\norder = \"{}/{}\"\nfit_cost = {}\ncoherence_min = {}\nsample_rate_hz = {}\nvaf_percent = {}\n",
+        toml::Value::String(a.log.display().to_string()),
+        src.signals.iter().map(|(k, v)| toml::Value::String(format!("{k}: {v}")).to_string()).collect::<Vec<_>>().join(", "),
+        sig.t0,
+        sig.t0 + sig.duration(),
+        b.0,
+        b.1,
+        id.method.name(),
+        m.order.poles,
+        m.order.zeros,
+        m.cost,
+        id.coherence_min.unwrap_or(0.0),
+        1.0 / sig.dt,
+        id.vaf_percent.unwrap_or(0.0)
+    );
+    s
+}
+
+fn frd_csv(id: &Identification) -> String {
+    let mut s = String::from("# measured by tune identify\nomega_rad_s,mag_db,phase_deg,coherence\n");
+    let ph = attune::lti::frd::unwrapped_phase(id.frd.iter().map(|p| &p.g));
+    for (p, ph) in id.frd.iter().zip(ph) {
+        s += &format!("{},{},{},{}\n", p.omega, 20.0 * p.g.norm().log10(), ph.to_degrees(), p.coherence);
+    }
+    s
+}
+
+fn write_plots(dir: &Path, id: &Identification, log: &Path, axis: attune::spec::Axis) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
+    let title = format!("{} axis from {}", axis.name(), log.display());
+    let bode = attune::plot::render_svg(&attune::plot::ident::bode(id, &title)).map_err(|e| failure(e.to_string()))?;
+    write_atomic(&dir.join("bode.svg"), bode.as_bytes())?;
+    if !id.validation.is_empty() {
+        let v = attune::plot::render_svg(&attune::plot::ident::validation(id, &format!("{title}: held-out segment")))
+            .map_err(|e| failure(e.to_string()))?;
+        write_atomic(&dir.join("validation.svg"), v.as_bytes())?;
+    }
+    eprintln!(
+        "wrote {} to {}",
+        if id.validation.is_empty() { "bode.svg" } else { "bode.svg, validation.svg" },
+        dir.display()
+    );
+    Ok(())
+}
+
+impl IdentifyArgs {
+    fn axis_name(&self) -> &'static str {
+        attune::spec::Axis::from(self.axis).name()
+    }
+}

@@ -1,0 +1,195 @@
+//! PX4 ULog flight logs into the signals of one axis, with px4-ulog's streaming reader
+//! (`docs/ulog.md` compares the Rust readers and says why this one).
+//!
+//! Per axis index (roll 0, pitch 1, yaw 2):
+//! * input: `vehicle_torque_setpoint.xyz[i]`, or `actuator_controls_0.control[i]` in older logs;
+//! * output: `vehicle_angular_velocity.xyz[i]` (the rate controller's filtered gyro), or
+//!   `sensor_combined.gyro_rad[i]`;
+//! * reference: `vehicle_rates_setpoint.roll|pitch|yaw`.
+//!
+//! Each sample is stamped at `timestamp_sample` where the topic has it: PX4's torque setpoint
+//! carries the stamp of the gyro sample it was computed from, so the delay identified is the one
+//! the controller sees (computation, output and half a sample of hold included). Instance 0 of
+//! each topic is read. Times are seconds from the first input or output sample ("log time", what
+//! `--from`/`--to` refer to).
+
+use attune::ident::Series;
+use px4_ulog::stream_parser::{read_file_with_simple_callback, Message, SimpleCallbackResult};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One axis's signals from a log, with what was read.
+pub struct LogSignals {
+    pub u: Series,
+    pub y: Series,
+    pub r: Option<Series>,
+    /// `topic.field` of each signal, and whether it was stamped at `timestamp_sample`.
+    pub sources: Vec<(String, String, bool)>,
+    /// Dropouts (`O` messages): total milliseconds lost.
+    pub dropout_ms: u64,
+    /// The log ended cleanly; otherwise why not.
+    pub incomplete: Option<String>,
+    /// `vehicle_land_detected.landed` over time.
+    pub landed: Vec<(f64, bool)>,
+    /// The vehicle's parameters logged at the start.
+    pub params: HashMap<String, f64>,
+}
+
+struct Want {
+    topic: &'static str,
+    field: String,
+    /// Samples (t µs, value) per candidate.
+    data: Vec<(u64, f64)>,
+    stamped: Option<bool>,
+}
+
+/// Reads `path` for axis `axis` (0, 1, 2); an error names what is missing.
+pub fn read(path: &Path, axis: usize) -> Result<LogSignals, String> {
+    let rate_field = ["roll", "pitch", "yaw"][axis].to_string();
+    let mut wants = [
+        Want { topic: "vehicle_torque_setpoint", field: format!("xyz[{axis}]"), data: Vec::new(), stamped: None },
+        Want { topic: "actuator_controls_0", field: format!("control[{axis}]"), data: Vec::new(), stamped: None },
+        Want { topic: "vehicle_angular_velocity", field: format!("xyz[{axis}]"), data: Vec::new(), stamped: None },
+        Want { topic: "sensor_combined", field: format!("gyro_rad[{axis}]"), data: Vec::new(), stamped: None },
+        Want { topic: "vehicle_rates_setpoint", field: rate_field, data: Vec::new(), stamped: None },
+    ];
+    let mut landed = Vec::new();
+    let mut dropout_ms = 0u64;
+    let mut params = HashMap::new();
+    let mut field_error: Option<String> = None;
+    let p = path.to_str().ok_or_else(|| format!("{}: the path is not UTF-8", path.display()))?;
+    let completeness = read_file_with_simple_callback(p, &mut |m: &Message| {
+        match m {
+            Message::Data(d) => {
+                let f = d.flattened_format;
+                if d.multi_id.value() != 0 {
+                    return SimpleCallbackResult::KeepReading;
+                }
+                let name = f.message_name();
+                if name == "vehicle_land_detected" {
+                    if let Ok(fp) = f.get_field_parser::<bool>("landed") {
+                        let t = f.get_field_parser::<u64>("timestamp").map(|p| p.parse(d.data)).unwrap_or(0);
+                        landed.push((t as f64 * 1e-6, fp.parse(d.data)));
+                    }
+                    return SimpleCallbackResult::KeepReading;
+                }
+                for w in wants.iter_mut().filter(|w| w.topic == name) {
+                    let ts = f.get_field_parser::<u64>("timestamp_sample");
+                    let stamped = ts.is_ok();
+                    let t = match ts.or_else(|_| f.get_field_parser::<u64>("timestamp")) {
+                        Ok(p) => p.parse(d.data),
+                        Err(_) => continue,
+                    };
+                    let v = match f.get_field_parser::<f32>(&w.field) {
+                        Ok(p) => p.parse(d.data) as f64,
+                        Err(e) => {
+                            field_error.get_or_insert(format!("{name} has no float field {} ({e:?})", w.field));
+                            continue;
+                        }
+                    };
+                    w.stamped = Some(stamped);
+                    // A zero timestamp_sample (not filled in) falls back to the publication time.
+                    let t = if t == 0 {
+                        f.get_field_parser::<u64>("timestamp").map(|p| p.parse(d.data)).unwrap_or(0)
+                    } else {
+                        t
+                    };
+                    w.data.push((t, v));
+                }
+            }
+            Message::DropoutMessage(o) => dropout_ms += o.duration_ms as u64,
+            Message::ParameterMessage(pm) => match pm {
+                px4_ulog::stream_parser::model::ParameterMessage::Float(n, v, _) => {
+                    params.insert(n.to_string(), *v as f64);
+                }
+                px4_ulog::stream_parser::model::ParameterMessage::Int32(n, v, _) => {
+                    params.insert(n.to_string(), *v as f64);
+                }
+            },
+            _ => {}
+        }
+        SimpleCallbackResult::KeepReading
+    })
+    .map_err(|e| format!("{}: cannot read as a ULog file: {e}", path.display()))?;
+    let incomplete = completeness.is_incomplete().then(|| format!("{completeness:?}"));
+    let mut pick = |a: usize, b: usize, what: &str| -> Result<(Series, (String, String, bool)), String> {
+        let k = if !wants[a].data.is_empty() { a } else { b };
+        if wants[k].data.is_empty() {
+            return Err(format!(
+                "{}: no {what}: the log has no data for {}.{} nor {}.{}{}",
+                path.display(),
+                wants[a].topic,
+                wants[a].field,
+                wants[b].topic,
+                wants[b].field,
+                field_error.as_ref().map(|e| format!(" ({e})")).unwrap_or_default()
+            ));
+        }
+        let w = &mut wants[k];
+        let data = std::mem::take(&mut w.data);
+        let s = Series { t: data.iter().map(|x| x.0 as f64 * 1e-6).collect(), v: data.iter().map(|x| x.1).collect() };
+        Ok((s, (w.topic.to_string(), w.field.clone(), w.stamped.unwrap_or(false))))
+    };
+    let (mut u, su) = pick(0, 1, "input")?;
+    let (mut y, sy) = pick(2, 3, "output")?;
+    let mut sources = vec![su, sy];
+    let r = match pick(4, 4, "reference") {
+        Ok((r, sr)) => {
+            sources.push(sr);
+            Some(r)
+        }
+        Err(_) => None,
+    };
+    // Log time: seconds from the first input or output sample (PX4 stamps in µs since boot, SITL
+    // sometimes since the epoch).
+    let t_ref = u.t[0].min(y.t[0]);
+    let mut r = r;
+    for s in [Some(&mut u), Some(&mut y), r.as_mut()].into_iter().flatten() {
+        s.t.iter_mut().for_each(|t| *t -= t_ref);
+    }
+    let landed = landed.into_iter().map(|(t, l)| (t - t_ref, l)).collect();
+    Ok(LogSignals { u, y, r, sources, dropout_ms, incomplete, landed, params })
+}
+
+/// The integration tests' ULog writer, for the reader's own test.
+#[cfg(test)]
+#[path = "../../../tests/common/ulog_writer.rs"]
+mod ulog_writer;
+
+#[cfg(test)]
+mod tests {
+    use super::ulog_writer;
+    use attune::ident::Series;
+
+    #[test]
+    fn the_test_writer_s_logs_read_back_exactly() {
+        let t: Vec<f64> = (0..50).map(|k| 0.5 + k as f64 * 0.001).collect();
+        let u = Series { t: t.clone(), v: t.iter().map(|x| (x * 7.0).sin() * 0.3).collect() };
+        let y = Series { t: t.clone(), v: t.iter().map(|x| (x * 3.0).cos()).collect() };
+        let r = Series { t: t.iter().step_by(4).copied().collect(), v: t.iter().step_by(4).map(|x| x * 0.1).collect() };
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.ulg");
+        std::fs::write(&p, ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+        let l = super::read(&p, 1).unwrap();
+        assert!(l.incomplete.is_none());
+        assert_eq!(l.sources[0], ("vehicle_torque_setpoint".to_string(), "xyz[1]".to_string(), true));
+        // Values are float32 in the log; times are whole microseconds, relative to the first sample.
+        for (a, b) in [(&l.u, &u), (&l.y, &y)] {
+            assert_eq!(a.v.len(), b.v.len());
+            for k in 0..a.v.len() {
+                assert_eq!(a.v[k], b.v[k] as f32 as f64);
+                assert!((a.t[k] - (b.t[k] - b.t[0])).abs() < 1e-6, "{} vs {}", a.t[k], b.t[k] - b.t[0]);
+            }
+        }
+        let lr = l.r.unwrap();
+        assert_eq!(lr.v, r.v.iter().map(|v| *v as f32 as f64).collect::<Vec<_>>());
+        assert_eq!(l.params.get("SDLOG_PROFILE"), Some(&25.0));
+        // Another axis reads its own component (zeros here).
+        assert!(super::read(&p, 0).unwrap().u.v.iter().all(|&v| v == 0.0));
+        // A missing topic is named.
+        let bare = ulog_writer::write(&[], &[], 0);
+        std::fs::write(&p, bare).unwrap();
+        let e = super::read(&p, 1).err().unwrap();
+        assert!(e.contains("vehicle_torque_setpoint.xyz[1]") && e.contains("actuator_controls_0"), "{e}");
+    }
+}

@@ -1,0 +1,156 @@
+//! A closed-loop flight-data generator: one axis of a PX4-like discrete cascade flying a
+//! logarithmic chirp on the rate setpoint, with a coloured disturbance torque, gyro noise and
+//! timestamp jitter. Built on the library's own simulation (`attune::sim::plant::AxisDynamics`,
+//! exact zero-order-hold steps with the delay). Seeded: the same config gives the same bits.
+
+use attune::ident::Series;
+use attune::lti::TransferFunction;
+use attune::sim::plant::AxisDynamics;
+use rand::{Rng, SeedableRng};
+
+/// What to fly.
+#[derive(Clone, Debug)]
+pub struct Flight {
+    /// The true rate dynamics `G(s)` (normalised torque → rad/s), delay-free.
+    pub plant: TransferFunction,
+    /// Motor/ESC delay (s).
+    pub plant_delay: f64,
+    /// Computation delay from the gyro sample to the torque output (s).
+    pub compute_delay: f64,
+    /// Rate-loop rate (Hz); the attitude loop runs every `att_every` samples.
+    pub rate_hz: f64,
+    pub att_every: usize,
+    /// Gyro low-pass (2nd-order Butterworth, Hz) and D-term low-pass (1st order, Hz).
+    pub gyro_hz: f64,
+    pub dterm_hz: f64,
+    /// `[kp, ki, kd, kr]`.
+    pub gains: [f64; 4],
+    /// Chirp: amplitude (rad/s), start and end frequency (Hz), length (s); starts at `t_chirp`.
+    pub chirp: (f64, f64, f64, f64),
+    pub t_chirp: f64,
+    /// Rate-setpoint doublets after the chirp (amplitude rad/s, half period s), for the
+    /// held-out validation segment.
+    pub doublets: (f64, f64),
+    /// Length of the whole record (s).
+    pub duration: f64,
+    /// Disturbance torque: standard deviation and corner (Hz) of the low-passed white noise.
+    pub disturbance: (f64, f64),
+    /// Gyro noise (rad/s, standard deviation).
+    pub gyro_noise: f64,
+    /// Timestamp jitter (s, ±uniform).
+    pub jitter: f64,
+    pub seed: u64,
+}
+
+impl Flight {
+    /// The reference pitch model, flown with PX4's lbw design at 1 kHz.
+    pub fn reference() -> Flight {
+        Flight {
+            plant: TransferFunction::new(vec![9216.69, 23244.8], vec![1.0, 20.8856, 110.458, 860.449]).unwrap(),
+            plant_delay: 0.005,
+            compute_delay: 0.0005,
+            rate_hz: 1000.0,
+            att_every: 4,
+            gyro_hz: 80.0,
+            dterm_hz: 30.0,
+            gains: [0.1928185, 0.3858446, 0.005082899, 3.312166],
+            chirp: (3.0, 0.2, 22.0, 70.0),
+            t_chirp: 5.0,
+            doublets: (1.0, 0.15),
+            duration: 100.0,
+            disturbance: (0.02, 2.0),
+            gyro_noise: 0.01,
+            jitter: 20e-6,
+            seed: 1,
+        }
+    }
+
+    /// The response from the logged input to the logged output: the plant, its delays, half a
+    /// sample of hold and the gyro filter (continuous equivalents), as a model with a delay.
+    pub fn logged_response(&self) -> TransferFunction {
+        let wc = 2.0 * std::f64::consts::PI * self.gyro_hz;
+        let filt = [wc * wc];
+        let fden = [1.0, std::f64::consts::SQRT_2 * wc, wc * wc];
+        let num = attune::lti::poly::mul(self.plant.num(), &filt);
+        let den = attune::lti::poly::mul(self.plant.den(), &fden);
+        let t = 1.0 / self.rate_hz;
+        TransferFunction::new(num, den).unwrap().with_delay(self.plant_delay + self.compute_delay + 0.5 * t).unwrap()
+    }
+
+    /// Flies it: `(u, y, r)` as logged (u and y stamped at the gyro sample, r at its
+    /// publication).
+    pub fn fly(&self) -> (Series, Series, Series) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let h = 1.0 / self.rate_hz;
+        let mut plant = AxisDynamics::new(&self.plant, self.plant_delay + self.compute_delay, h).unwrap();
+        // Discrete filters: Butterworth by the bilinear transform with pre-warping (PX4's
+        // LowPassFilter2p), first-order alpha filter for D (PX4's AlphaFilter).
+        let om = (std::f64::consts::PI * self.gyro_hz * h).tan();
+        let c = 1.0 + 2.0f64.sqrt() * om + om * om;
+        let (b0, a1, a2) = (om * om / c, 2.0 * (om * om - 1.0) / c, (1.0 - 2.0f64.sqrt() * om + om * om) / c);
+        let (mut w1, mut w2) = (0.0, 0.0);
+        let alpha = h / (h + 1.0 / (2.0 * std::f64::consts::PI * self.dterm_hz));
+        let ad = (-2.0 * std::f64::consts::PI * self.disturbance.1 * h).exp();
+        let [kp, ki, kd, kr] = self.gains;
+        let (mut theta, mut integ, mut dfilt, mut prev_wf, mut dist, mut r_att) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let n = (self.duration * self.rate_hz) as usize;
+        let (mut u_log, mut y_log, mut r_log) = (Series::default(), Series::default(), Series::default());
+        let (amp, f0, f1, len) = self.chirp;
+        for k in 0..n {
+            let t = k as f64 * h;
+            let w_true = plant.rate();
+            // Gyro sample, filtered (Direct Form II).
+            let g = w_true + self.gyro_noise * gauss(&mut rng);
+            let w0 = g - a1 * w1 - a2 * w2;
+            let wf = b0 * (w0 + 2.0 * w1 + w2);
+            (w2, w1) = (w1, w0);
+            // Attitude loop, every att_every samples: rate setpoint = K·(0 − θ) + chirp.
+            if k % self.att_every == 0 {
+                r_att = -kr * theta;
+                let tc = t - self.t_chirp;
+                let sweep = if (0.0..len).contains(&tc) {
+                    let b = (f1 / f0).ln() / len;
+                    amp * (2.0 * std::f64::consts::PI * f0 * ((b * tc).exp() - 1.0) / b).sin()
+                } else if tc > len + 2.0 {
+                    // Doublets every 2 s: +A for T, −A for T.
+                    let (a, half) = self.doublets;
+                    let ph = (tc - len - 2.0) % 2.0;
+                    if ph < half {
+                        a
+                    } else if ph < 2.0 * half {
+                        -a
+                    } else {
+                        0.0
+                    }
+                } else {
+                    0.0
+                };
+                r_att += sweep;
+                r_log.t.push(t + 30e-6 + self.jitter * rng.random_range(-1.0..1.0));
+                r_log.v.push(r_att);
+            }
+            // Rate PID, D on the measured, filtered rate.
+            let e = r_att - wf;
+            dfilt += alpha * ((wf - prev_wf) / h - dfilt);
+            prev_wf = wf;
+            let u = kp * e + integ - kd * dfilt;
+            integ += ki * e * h;
+            let stamp = t + self.jitter * rng.random_range(-1.0..1.0);
+            u_log.t.push(stamp);
+            u_log.v.push(u);
+            y_log.t.push(stamp);
+            y_log.v.push(wf);
+            // Coloured disturbance torque at the plant input.
+            dist = ad * dist + (1.0 - ad * ad).sqrt() * self.disturbance.0 * gauss(&mut rng);
+            plant.step(u + dist);
+            theta += w_true * h;
+        }
+        (u_log, y_log, r_log)
+    }
+}
+
+fn gauss(rng: &mut impl Rng) -> f64 {
+    // Box–Muller.
+    let (a, b): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random_range(0.0..1.0));
+    (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+}

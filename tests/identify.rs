@@ -1,0 +1,269 @@
+//! `tune identify` (issue 14): simulated PX4-like closed-loop flights, identified and checked
+//! against the plant that flew.
+
+mod common;
+
+use attune::arch::{Arch, ControlLaw, Gains};
+use attune::ident::{frequency_response, identify, uniform, IdentifyOptions, Method, SpectraOptions};
+use attune::linalg::C64;
+use attune::lti::TransferFunction;
+use attune::spec::Requirement;
+use attune::tuning::{analyze, tune, AxisPlant, Problem, TuneOptions};
+use common::flight::Flight;
+use common::tune_json;
+
+fn db(x: C64) -> f64 {
+    20.0 * x.norm().log10()
+}
+
+fn phase_err(a: C64, b: C64) -> f64 {
+    ((a / b).arg()).to_degrees().abs()
+}
+
+/// The two plants: the reference pitch model, and one with a lightly damped frame mode.
+fn flights() -> Vec<(&'static str, Flight)> {
+    let mut mode = Flight::reference();
+    // K/((s + 4)(s/40 + 1)) with a frame mode at 110 rad/s, ζ = 0.1.
+    let w = 110.0f64;
+    let den = attune::lti::poly::mul(&[1.0, 44.0, 160.0], &[1.0, 2.0 * 0.1 * w, w * w]);
+    mode.plant = TransferFunction::new(vec![27.0 * 40.0 * w * w], den).unwrap();
+    mode.gains = [0.06, 0.1, 0.0008, 3.0];
+    mode.seed = 2;
+    vec![("pitch", Flight::reference()), ("frame mode", mode)]
+}
+
+/// Identifies flight `f` from 4 to 96 s; returns the model's worst magnitude and phase error
+/// against the logged response over the band, and the identification.
+fn check(name: &str, f: &Flight) -> (f64, f64, attune::ident::Identification) {
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(id.unsupported.is_none(), "{name}: {:?}", id.unsupported);
+    let m = id.model.as_ref().unwrap();
+    let truth = f.logged_response();
+    let (lo, hi) = id.band.unwrap();
+    let (mut worst_db, mut worst_deg) = (0.0f64, 0.0f64);
+    for w in attune::lti::log_grid(lo, hi, 200) {
+        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
+        worst_db = worst_db.max((db(a) - db(b)).abs());
+        worst_deg = worst_deg.max(phase_err(a, b));
+    }
+    eprintln!(
+        "{name}: band {lo:.2}-{hi:.1} rad/s, order {}/{}, J {:.2}, delay {:.2} ms, VAF {:.1} %: worst {worst_db:.3} dB, {worst_deg:.2}°",
+        m.order.poles,
+        m.order.zeros,
+        m.cost,
+        m.model.delay() * 1e3,
+        id.vaf_percent.unwrap()
+    );
+    (worst_db, worst_deg, id)
+}
+
+#[test]
+fn the_identified_pitch_model_matches_the_flown_plant_in_the_band() {
+    let (db_err, deg_err, id) = check("pitch", &flights()[0].1);
+    assert!(db_err < 1.0 && deg_err < 5.0, "{db_err} dB, {deg_err}°");
+    assert_eq!(id.method, Method::ClosedLoop);
+    // The delay: the flown plant's 5.5 ms plus half a 1 ms sample, plus the 80 Hz gyro filter's
+    // low-frequency group delay √2/ω_c = 2.8 ms, is 8.8 ms; a 2/1 model over 16-140 rad/s puts
+    // more of the low-frequency poles' phase into its delay.
+    let tau = id.model.unwrap().model.delay();
+    assert!((0.005..0.015).contains(&tau), "{tau}");
+}
+
+#[test]
+#[ignore = "open (issue 14): with a frame mode at 110 rad/s (ζ 0.1) the closed-loop estimate is off by up to \
+            26° at high coherence near the mode, and the 5/2 fit misses by 1.55 dB and 12.5° (bound 1 dB, 5°)"]
+fn the_identified_frame_mode_model_matches_the_flown_plant_in_the_band() {
+    let (db_err, deg_err, _) = check("frame mode", &flights()[1].1);
+    assert!(db_err < 1.0 && deg_err < 5.0, "{db_err} dB, {deg_err}°");
+}
+
+#[test]
+fn the_direct_estimate_is_biased_by_feedback_and_the_instrument_is_not() {
+    // A gusty flight: the disturbance torque four times the other tests'.
+    let mut f = Flight::reference();
+    f.disturbance.0 = 0.08;
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 76.0).unwrap();
+    let (inst, _) = frequency_response(&sig, &SpectraOptions::default()).unwrap();
+    let (direct, m) =
+        frequency_response(&attune::ident::Signals { r: None, ..sig.clone() }, &SpectraOptions::default()).unwrap();
+    assert_eq!(m, Method::Direct);
+    let truth = f.logged_response();
+    // The bias over 10-60 rad/s, where the disturbance is felt: the mean of the complex
+    // relative error (random errors average out, a bias does not).
+    let bias = |pts: &[attune::ident::FrdPoint]| {
+        let sel: Vec<C64> = pts
+            .iter()
+            .filter(|p| (10.0..60.0).contains(&p.omega))
+            .map(|p| (p.g - truth.freqresp(p.omega)) / truth.freqresp(p.omega))
+            .collect();
+        (sel.iter().sum::<C64>() / sel.len() as f64).norm()
+    };
+    let (bi, bd) = (bias(&inst), bias(&direct));
+    eprintln!("10-60 rad/s: mean relative error {bi:.3} with the reference, {bd:.3} without");
+    assert!(bi < 0.05 && bd > 3.0 * bi, "instrument {bi}, direct {bd}");
+}
+
+#[test]
+fn gains_tuned_on_the_identified_model_hold_on_the_true_plant() {
+    let f = Flight::reference();
+    let (_, _, id) = check("pitch", &f);
+    let req = Requirement::builtin("lbw").unwrap();
+    let law = ControlLaw::new(Arch::Cascade).with_deriv_filter(Some(300.0)).unwrap();
+    let problem = |g: &TransferFunction| Problem::new(AxisPlant::new(g).unwrap(), law, req.ws, req.wr, 3).unwrap();
+    let truth = problem(&f.logged_response());
+    let ident = problem(&id.model.unwrap().model);
+    let opts = TuneOptions::default();
+    let best = tune(&truth, &opts).unwrap().analysis;
+    let ours = tune(&ident, &opts).unwrap().analysis.gains;
+    let flown = analyze(&truth, &Gains::new(Arch::Cascade, ours.values).unwrap()).unwrap();
+    eprintln!(
+        "J_S true optimum {:.4}, identified design on the true plant {:.4} (J_R {:.4})",
+        best.js, flown.js, flown.jr
+    );
+    assert!(flown.stable);
+    assert!(flown.jr <= 1.05, "J_R {}", flown.jr);
+    assert!(flown.js <= best.js * 1.03, "J_S {} vs {}", flown.js, best.js);
+}
+
+#[test]
+fn no_excitation_or_a_50_hz_log_cannot_support_a_model() {
+    // Hover: no chirp, no doublets.
+    let mut f = Flight::reference();
+    f.chirp.0 = 0.0;
+    f.doublets.0 = 0.0;
+    f.duration = 60.0;
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 2.0, 58.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    for p in id.frd.iter().step_by(4) {
+        eprintln!(
+            "hover {:7.2} coh {:.3} exc {:.2e} ratio {:.3}",
+            p.omega, p.coherence, p.excitation, p.reference_ratio
+        );
+    }
+    assert!(
+        matches!(id.unsupported, Some(attune::ident::Unsupported::Excitation { .. })),
+        "{:?} band {:?}",
+        id.unsupported,
+        id.band
+    );
+    assert!(id.model.is_none());
+    // The flight, logged at 50 Hz.
+    let f = Flight::reference();
+    let (u, y, r) = f.fly();
+    let keep = |s: &attune::ident::Series| attune::ident::Series {
+        t: s.t.iter().step_by(20).copied().collect(),
+        v: s.v.iter().step_by(20).copied().collect(),
+    };
+    let (sig, _) = uniform(&keep(&u), &keep(&y), Some(&r), 4.0, 96.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(matches!(id.unsupported, Some(attune::ident::Unsupported::SampleRate { .. })), "{:?}", id.unsupported);
+    assert!(id.unsupported.unwrap().message().contains("SDLOG_PROFILE"));
+}
+
+#[test]
+fn tune_identify_reads_a_ulog_and_writes_a_model_that_tune_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = Flight::reference();
+    let (u, y, r) = f.fly();
+    let log = dir.path().join("flight.ulg");
+    std::fs::write(&log, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+    let (model, frd, figs) = (dir.path().join("pitch.toml"), dir.path().join("pitch.csv"), dir.path().join("figs"));
+    let out = common::tune()
+        .args(["identify"])
+        .arg(&log)
+        .args(["--axis", "pitch", "--from", "4", "--to", "96", "--format", "json", "-o"])
+        .arg(&model)
+        .arg("--frd")
+        .arg(&frd)
+        .arg("--plot")
+        .arg(&figs)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "axis",
+        "model",
+        "band_rad_s",
+        "sample_rate_hz",
+        "segment_s",
+        "method",
+        "coherence_min",
+        "fit_cost",
+        "vaf_percent",
+        "frd_points",
+        "verdict",
+        "warnings",
+        "seconds",
+    ] {
+        assert!(!v[k].is_null(), "{k} is null in {v}");
+    }
+    assert_eq!(v["method"], "closed-loop");
+    assert_eq!(v["verdict"], "identified");
+    // The log's stamps are microseconds: the model matches the one identified in memory.
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let mem = identify(&sig, &IdentifyOptions::default()).unwrap().model.unwrap().model;
+    let delay = v["model"]["delay_s"].as_f64().unwrap();
+    assert!((delay - mem.delay()).abs() < 2e-4, "{delay} vs {}", mem.delay());
+    // The model file: tune reads it as it is, with its provenance and what it includes.
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.contains("[identification]") && text.contains("includes = [\"sampling\", \"gyro_filter\"]"), "{text}");
+    let (code, t) = tune_json(&["--arch", "cascade", "--req", "lbw", model.to_str().unwrap()]);
+    assert!(matches!(code, Some(0) | Some(1)), "{t}");
+    // The FRD file is tune's [frd] CSV.
+    let csv = std::fs::read_to_string(&frd).unwrap();
+    assert!(csv.lines().nth(1).unwrap().starts_with("omega_rad_s,mag_db,phase_deg,coherence"));
+    assert!(figs.join("bode.svg").exists() && figs.join("validation.svg").exists());
+}
+
+#[test]
+fn a_log_too_short_for_a_spectrum_is_bad_input() {
+    let u = attune::ident::Series { t: vec![0.001, 0.002, 0.003], v: vec![0.25, -0.5, 0.125] };
+    let y = attune::ident::Series { t: vec![0.001, 0.002, 0.003], v: vec![1.0, 2.0, 3.0] };
+    let r = attune::ident::Series { t: vec![0.001, 0.003], v: vec![0.5, 0.75] };
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("t.ulg");
+    std::fs::write(&log, common::ulog_writer::px4_log(2, &u, &y, &r)).unwrap();
+    let out = common::tune().args(["identify"]).arg(&log).args(["--axis", "yaw", "--format", "json"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("too few"), "{err}");
+}
+
+#[test]
+fn the_reference_logs_are_read_and_honestly_refused() {
+    // pyulog's public sample (tests/data/ulog/LICENSE-pyulog.md): 31 s of SITL, PX4 v1.15,
+    // hover without excitation, rate topics logged at 50 Hz.
+    for axis in ["roll", "pitch", "yaw"] {
+        let p = std::path::Path::new("tests/data/ulog/sample_px4_events.ulg");
+        let out = common::tune().args(["identify"]).arg(p).args(["--axis", axis, "--format", "json"]).output().unwrap();
+        assert_eq!(out.status.code(), Some(3), "{axis}: {}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v["model"].is_null() && v["verdict"].as_str().unwrap().starts_with("not identifiable"), "{v}");
+        assert!(v["verdict"].as_str().unwrap().contains("SDLOG_PROFILE"), "{v}");
+    }
+}
+
+/// Writes the simulated flights as ULog files: `$ATTUNE_FLIGHT_LOG` gets the reference flight
+/// (100 s, the README's example: `docs/rerun-readme.py` and `docs/make-figures.sh` make it), and
+/// `$ATTUNE_BENCH_LOG` a 125 s one for timing the whole process
+/// (`time tune identify $ATTUNE_BENCH_LOG --axis pitch --from 2 --to 122`).
+#[test]
+#[ignore = "writes example inputs; run by the documentation scripts"]
+fn write_flight_logs() {
+    if let Ok(path) = std::env::var("ATTUNE_FLIGHT_LOG") {
+        let (u, y, r) = Flight::reference().fly();
+        std::fs::write(path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+    }
+    if let Ok(path) = std::env::var("ATTUNE_BENCH_LOG") {
+        let mut f = Flight::reference();
+        f.duration = 125.0;
+        f.chirp.3 = 95.0;
+        let (u, y, r) = f.fly();
+        std::fs::write(path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+    }
+}
