@@ -33,6 +33,7 @@
 
 pub mod arch;
 pub mod autopilot;
+pub mod axis;
 pub mod error;
 pub mod ident;
 pub mod linalg;

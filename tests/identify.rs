@@ -267,3 +267,91 @@ fn write_flight_logs() {
         std::fs::write(path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
     }
 }
+
+fn write_csv(
+    path: &std::path::Path,
+    header: &str,
+    u: &attune::ident::Series,
+    y: &attune::ident::Series,
+    r: &attune::ident::Series,
+) {
+    // r at u's stamps (held), for a one-table CSV.
+    let mut s = format!("{header}\n");
+    let mut j = 0;
+    for k in 0..u.t.len() {
+        while j + 1 < r.t.len() && r.t[j + 1] <= u.t[k] {
+            j += 1;
+        }
+        s += &format!("{},{},{},{}\n", u.t[k], u.v[k], y.v[k], r.v[j]);
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn a_csv_log_with_mapped_columns_identifies_and_bad_mappings_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (u, y, r) = Flight::reference().fly();
+    let csv = dir.path().join("log.csv");
+    write_csv(&csv, "t,torque,rate,setpoint", &u, &y, &r);
+    let cols = "time=t,u=torque,y=rate,r=setpoint";
+    let model = dir.path().join("m.toml");
+    let out = common::tune()
+        .args(["identify"])
+        .arg(&csv)
+        .args(["--axis", "pitch", "--from", "4", "--to", "96", "--columns", cols, "-o"])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.contains("verdict = \"identified\"") && text.contains("# includes: unknown"), "{text}");
+    // The same column for u and y, a key mapped twice, a missing column.
+    for (c, want) in [
+        ("time=t,u=rate,y=rate", "both the column `rate`"),
+        ("time=t,u=torque,u=rate,y=rate", "mapped twice"),
+        ("time=t,u=torque,y=gyro", "no column `gyro`"),
+    ] {
+        let out =
+            common::tune().args(["identify"]).arg(&csv).args(["--axis", "pitch", "--columns", c]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{c}: {err}");
+        assert!(err.contains(want), "{c}: {err}");
+    }
+    // A forced order that cannot fit is no model (exit 3), and nothing is written.
+    let bad = dir.path().join("bad.toml");
+    let out = common::tune()
+        .args(["identify"])
+        .arg(&csv)
+        .args([
+            "--axis",
+            "pitch",
+            "--from",
+            "4",
+            "--to",
+            "96",
+            "--columns",
+            cols,
+            "--order",
+            "1/0",
+            "--delay",
+            "0.2",
+            "-o",
+        ])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!bad.exists());
+}
+
+#[test]
+fn regression_plot_on_a_refused_log_neither_panics_nor_writes() {
+    let figs = tempfile::tempdir().unwrap().path().join("figs");
+    let out = common::tune()
+        .args(["identify", "tests/data/ulog/sample_px4_events.ulg", "--axis", "roll", "--plot"])
+        .arg(&figs)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!figs.exists());
+}

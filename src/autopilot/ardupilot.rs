@@ -23,8 +23,8 @@
 
 use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements};
+use crate::axis::Axis;
 use crate::error::Result;
-use crate::spec::Axis;
 
 /// Known releases.
 pub const VERSIONS: &[&str] = &["4.4", "4.5", "4.6"];

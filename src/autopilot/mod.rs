@@ -14,8 +14,8 @@ pub mod params;
 pub mod px4;
 
 use crate::arch::{Arch, Gains, LoopElements};
+use crate::axis::Axis;
 use crate::error::{Error, Result};
-use crate::spec::Axis;
 pub use params::{ParamFile, ParamFormat};
 
 /// Which autopilot.

@@ -36,8 +36,8 @@
 
 use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements, Notch};
+use crate::axis::Axis;
 use crate::error::Result;
-use crate::spec::Axis;
 
 /// Known releases.
 pub const VERSIONS: &[&str] = &["1.13", "1.14", "1.15", "1.16"];

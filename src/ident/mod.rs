@@ -34,6 +34,8 @@ pub const REQUIRED_TOP: f64 = 100.0;
 pub const MIN_RECORD: f64 = 10.0;
 /// The coherent band must span at least this ratio (high/low).
 pub const MIN_BAND_RATIO: f64 = 4.0;
+/// A fit with a larger CIFER cost is no model (Tischler & Remple: J ≤ 100 is acceptable).
+pub const MAX_COST: f64 = 100.0;
 /// Below this frequency (rad/s) the closed-loop estimate is biased too: `r` carries the
 /// attitude loop's feedback.
 pub const LOW_BIAS_BELOW: f64 = 10.0;
@@ -74,6 +76,8 @@ pub enum Unsupported {
     TooShort { seconds: f64 },
     /// Too little excitation or coherence in the band.
     Excitation { detail: String },
+    /// No model of the allowed orders fits the measured response.
+    PoorFit { detail: String },
 }
 
 impl Unsupported {
@@ -94,6 +98,10 @@ impl Unsupported {
                 crate::fmt_short(*seconds, 3),
                 (HOLDOUT * 100.0).round(),
                 MIN_RECORD
+            ),
+            Unsupported::PoorFit { detail } => format!(
+                "{detail}; try another --order or --delay auto, narrow the band to where the coherence is high, or fly a \
+                 cleaner sweep"
             ),
             Unsupported::Excitation { detail } => format!(
                 "too little excitation: {detail}; fly a frequency sweep (chirp) on the rate setpoint of this axis in rate \
@@ -169,7 +177,13 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             100.0 * sat
         ));
     }
-    let (frd, method) = frequency_response(&fit_part, &opts.spectra)?;
+    let (frd, method) = match frequency_response(&fit_part, &opts.spectra) {
+        Ok(x) => x,
+        Err(e) => {
+            out.unsupported = Some(Unsupported::Excitation { detail: format!("no frequency response: {}", plain(&e)) });
+            return Ok(out);
+        }
+    };
     out.method = method;
     out.frd = frd;
     if method == Method::Direct {
@@ -204,15 +218,8 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             }
             Some(b) => b,
             None => {
-                let best = out.frd.iter().map(|p| p.coherence).fold(0.0, f64::max);
-                out.unsupported = Some(Unsupported::Excitation {
-                    detail: format!(
-                        "the coherence reaches {} at most and stays at or above {} over less than a factor {} in frequency",
-                        crate::fmt_short(best, 3),
-                        opts.min_coherence,
-                        MIN_BAND_RATIO
-                    ),
-                });
+                out.unsupported =
+                    Some(Unsupported::Excitation { detail: band_failure(&out.frd, opts.min_coherence, top) });
                 return Ok(out);
             }
         },
@@ -220,12 +227,38 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     if !(band.0 > 0.0 && band.1 > band.0) {
         return Err(Error::InvalidArgument(format!("band {}:{} rad/s must have 0 < LO < HI", band.0, band.1)));
     }
+    // A band beyond the measured range is the measured range.
+    let (w0, w1) = (out.frd[0].omega, out.frd[out.frd.len() - 1].omega);
+    let band = if band.0 < w0 || band.1 > w1 {
+        let b = (band.0.max(w0), band.1.min(w1));
+        if !(b.1 > b.0) {
+            return Err(Error::InvalidArgument(format!(
+                "band {}:{} rad/s lies outside the measured {}-{} rad/s",
+                band.0,
+                band.1,
+                crate::fmt_short(w0, 3),
+                crate::fmt_short(w1, 4)
+            )));
+        }
+        out.warnings.push(format!(
+            "the band is clipped to the measured range: {}-{} rad/s",
+            crate::fmt_short(b.0, 4),
+            crate::fmt_short(b.1, 4)
+        ));
+        b
+    } else {
+        band
+    };
     if band.0 < LOW_BIAS_BELOW && method == Method::ClosedLoop && opts.band.is_some() {
+        let fix = if band.1 > LOW_BIAS_BELOW {
+            format!("; give --band {LOW_BIAS_BELOW}:{} to exclude it", crate::fmt_short(band.1, 4))
+        } else {
+            String::new()
+        };
         out.warnings.push(format!(
             "the band starts at {} rad/s: below about {LOW_BIAS_BELOW} rad/s the closed-loop estimate is biased too (the \
-             rate setpoint carries the attitude loop's feedback); give --band {LOW_BIAS_BELOW}:{} to exclude it",
-            crate::fmt_short(band.0, 3),
-            crate::fmt_short(band.1, 4)
+             rate setpoint carries the attitude loop's feedback){fix}",
+            crate::fmt_short(band.0, 3)
         ));
     }
     out.band = Some(band);
@@ -239,10 +272,44 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         Some(o) => vec![o],
         None => Order::candidates(),
     };
-    let mut fits = fit::fit(&out.frd, band, &orders, opts.delay)?;
+    let mut fits = match fit::fit(&out.frd, band, &orders, opts.delay) {
+        Ok(f) => f,
+        Err(e) => {
+            out.unsupported = Some(Unsupported::PoorFit { detail: plain(&e) });
+            return Ok(out);
+        }
+    };
     fits.sort_by(|a, b| a.criterion.total_cmp(&b.criterion));
     let best = fits[0].clone();
     out.candidates = fits;
+    if best.cost > MAX_COST {
+        out.unsupported = Some(Unsupported::PoorFit {
+            detail: format!(
+                "the best fit ({}/{}) has the cost J = {}, above the {MAX_COST} a model needs (CIFER's acceptance)",
+                best.order.poles,
+                best.order.zeros,
+                crate::fmt_short(best.cost, 4)
+            ),
+        });
+        return Ok(out);
+    }
+    let dc = best.model.num().last().copied().unwrap_or(0.0) / best.model.den().last().copied().unwrap_or(1.0);
+    if dc < 0.0 {
+        if method == Method::Direct {
+            out.unsupported = Some(Unsupported::PoorFit {
+                detail:
+                    "the direct estimate has a negative torque-to-rate gain: it is the controller's inverse −1/C (the \
+                         feedback), not the plant; log the rate setpoint"
+                        .into(),
+            });
+            return Ok(out);
+        }
+        out.warnings.push(
+            "the model's torque-to-rate gain is negative: check the axis, the signs of the logged torque and rate, and the \
+             excitation"
+                .into(),
+        );
+    }
     let tau = best.model.delay();
     if tau <= 1e-5 {
         out.warnings.push(
@@ -269,6 +336,35 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     }
     out.model = Some(best);
     Ok(out)
+}
+
+fn plain(e: &Error) -> String {
+    match e {
+        Error::InvalidArgument(m) => m.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Which criterion of the band choice failed, for the message.
+fn band_failure(pts: &[FrdPoint], min: f64, top: f64) -> String {
+    let below: Vec<&FrdPoint> = pts.iter().filter(|p| p.omega <= top).collect();
+    let peak = below.iter().map(|p| p.excitation).fold(0.0, f64::max);
+    let span = |f: &dyn Fn(&FrdPoint) -> bool| -> String {
+        let sel: Vec<f64> = below.iter().filter(|p| f(p)).map(|p| p.omega).collect();
+        match (sel.first(), sel.last()) {
+            (Some(a), Some(b)) => format!("{}-{} rad/s", crate::fmt_short(*a, 3), crate::fmt_short(*b, 4)),
+            _ => "nowhere".into(),
+        }
+    };
+    format!(
+        "no run of frequencies a factor {MIN_BAND_RATIO} wide meets all three tests: coherence >= {min} ({}), the \
+         sweep's power at least {}% of its peak ({}), the reference more than the attitude loop's feedback, \
+         Φ_rr/Φ_yy >= {MIN_REFERENCE_RATIO} ({})",
+        span(&|p| p.coherence >= min),
+        EXCITED_SHARE * 100.0,
+        span(&|p| p.excitation >= EXCITED_SHARE * peak),
+        span(&|p| p.reference_ratio >= MIN_REFERENCE_RATIO)
+    )
 }
 
 /// A point is excited only when the reference's power is at least this share of the output's

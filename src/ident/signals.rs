@@ -37,9 +37,9 @@ impl Series {
         Some(d[d.len() / 2])
     }
 
-    /// Sorted by time, with duplicate times (after sorting) dropped; returns how many were out
-    /// of order or repeated.
-    pub fn cleaned(&self) -> (Series, usize) {
+    /// Sorted by time, with duplicate times (after sorting) and non-finite samples dropped;
+    /// returns how many were dropped and how many were out of order.
+    pub fn cleaned(&self) -> (Series, usize, usize) {
         let mut idx: Vec<usize> =
             (0..self.t.len()).filter(|&i| self.t[i].is_finite() && self.v[i].is_finite()).collect();
         let bad = self.t.len() - idx.len();
@@ -55,7 +55,7 @@ impl Series {
             out.v.push(self.v[i]);
         }
         let unsorted = self.t.windows(2).filter(|w| w[1] < w[0]).count();
-        (out, dropped + unsorted)
+        (out, dropped, unsorted)
     }
 
     /// Linear interpolation at `t` (inside the span).
@@ -128,8 +128,12 @@ impl Signals {
 pub struct ResampleReport {
     /// Per signal (`u`, `y`, `r`): its median rate (Hz).
     pub rates_hz: Vec<(&'static str, f64)>,
-    /// Samples dropped as out of order, repeated or non-finite.
+    /// Samples dropped as repeated times or non-finite values.
     pub dropped: usize,
+    /// Samples that were out of time order (sorted).
+    pub reordered: usize,
+    /// Every gap that ended a segment: (start s, length s, signal).
+    pub cuts: Vec<(f64, f64, &'static str)>,
     /// Gaps bridged by interpolation: (start s, length s, signal).
     pub bridged: Vec<(f64, f64, &'static str)>,
     /// The segment was cut at a longer gap: (start s, length s, signal).
@@ -144,8 +148,9 @@ pub struct ResampleReport {
 pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -> Result<(Signals, ResampleReport)> {
     let mut rep = ResampleReport::default();
     let mut clean = |s: &Series, name: &'static str| -> Result<Series> {
-        let (c, d) = s.cleaned();
+        let (c, d, o) = s.cleaned();
         rep.dropped += d;
+        rep.reordered += o;
         if c.t.len() < 16 {
             return Err(Error::InvalidArgument(format!(
                 "{name}: {} usable samples, too few for a spectrum",
@@ -207,6 +212,7 @@ pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -
             }
         }
         rep.cut_at = cuts.first().copied();
+        rep.cuts = cuts.clone();
         (lo, hi) = best;
     }
     let n = ((hi - lo) / dt).floor() as usize;

@@ -16,8 +16,13 @@ fn band_lines(id: &Identification) -> Vec<VLine> {
 /// Magnitude, phase and coherence of the measured response, the model over them, the band
 /// between two markers.
 pub fn bode(id: &Identification, title: &str) -> Figure {
-    let w: Vec<f64> = id.frd.iter().map(|p| p.omega).collect();
+    let mut w: Vec<f64> = id.frd.iter().map(|p| p.omega).collect();
+    if w.is_empty() {
+        // Nothing was measured: an empty figure over the usual range.
+        w = vec![0.5, 150.0];
+    }
     let ph = unwrapped_phase(id.frd.iter().map(|p| &p.g));
+    let ph0 = ph.first().copied().unwrap_or(0.0);
     let marks = |label: &str, v: Vec<(f64, f64)>| Curve {
         label: label.into(),
         points: v,
@@ -34,7 +39,7 @@ pub fn bode(id: &Identification, title: &str) -> Figure {
         let resp: Vec<crate::linalg::C64> = dense.iter().map(|&x| m.model.freqresp(x)).collect();
         let mp = unwrapped_phase(resp.iter());
         // Put the model's phase on the measured branch at the first point.
-        let shift = ((ph[0] - mp[0]) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI;
+        let shift = ((ph0 - mp[0]) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI;
         let label = format!("model {}/{}", m.order.poles, m.order.zeros);
         mag.curves.push(Curve {
             label: label.clone(),

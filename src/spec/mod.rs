@@ -7,6 +7,7 @@ pub mod frd;
 pub mod gains;
 pub mod model;
 mod model_checks;
+mod model_doc;
 pub mod requirement;
 
 pub use frd::{parse_frd_csv, FrdData};

@@ -2,7 +2,8 @@
 //! precision cannot carry, poles it cannot evaluate, and inputs that are valid but probably
 //! not what was meant (issue 11 of the project: each of these once printed a wrong number).
 
-use super::model::{lti_err, LtiModel};
+use super::model::LtiModel;
+use super::model_doc::lti_err;
 use crate::error::SpecError;
 use crate::lti::TransferFunction;
 

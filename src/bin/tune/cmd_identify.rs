@@ -59,14 +59,29 @@ fn parse_delay(s: &str) -> Result<DelaySpec> {
 fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Option<Series>, Source)> {
     let mut names = [("time", "time_s".to_string()), ("u", "u".into()), ("y", "y".into()), ("r", "r".into())];
     let mut r_given = false;
+    let mut seen: Vec<&str> = Vec::new();
     for item in columns.into_iter().flat_map(|c| c.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
         let (k, v) = item.split_once('=').ok_or_else(|| bad_input(format!("--columns `{item}`: expected KEY=NAME")))?;
         let slot = names
             .iter_mut()
             .find(|n| n.0 == k.trim())
             .ok_or_else(|| bad_input(format!("--columns: `{k}` is not one of time, u, y, r")))?;
+        if seen.contains(&slot.0) {
+            return Err(bad_input(format!("--columns: {} is mapped twice", slot.0)));
+        }
+        seen.push(slot.0);
         slot.1 = v.trim().to_string();
         r_given |= k.trim() == "r";
+    }
+    for i in 0..names.len() {
+        for j in 0..i {
+            if names[i].1 == names[j].1 && (j < 3 || r_given || i < 3) {
+                return Err(bad_input(format!(
+                    "--columns: {} and {} are both the column `{}`: the signals must be different columns",
+                    names[j].0, names[i].0, names[i].1
+                )));
+            }
+        }
     }
     let text = read_text(path)?;
     let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(text.as_bytes());
@@ -156,6 +171,9 @@ fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>
 pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     let outputs: Vec<&Path> = [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().collect();
     crate::io::refuse_clobber(&outputs, &[a.log.as_path()])?;
+    if let Some(d) = a.plot.as_deref().filter(|d| d.exists() && !d.is_dir()) {
+        return Err(bad_input(format!("--plot {}: exists and is not a directory", d.display())));
+    }
     let band = a.band.as_deref().map(parse_band).transpose()?;
     let order = parse_order(&a.order)?;
     let delay = parse_delay(&a.delay)?;
@@ -182,8 +200,15 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     drop(head);
     let (u, y, r, mut src) =
         if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
+    let truncated = src.warnings.iter().find(|w| w.contains("does not end cleanly")).cloned();
     let (sig, rep) = uniform(&u, &y, r.as_ref(), a.from.unwrap_or(f64::NEG_INFINITY), a.to.unwrap_or(f64::INFINITY))
-        .map_err(|e| bad_input(format!("{}: {e}", a.log.display())))?;
+        .map_err(|e| {
+            let why = match &e {
+                attune::Error::InvalidArgument(m) => m.clone(),
+                other => other.to_string(),
+            };
+            bad_input(format!("{}: {why}{}", a.log.display(), truncated.map(|t| format!(" ({t})")).unwrap_or_default()))
+        })?;
     let mut warnings = std::mem::take(&mut src.warnings);
     let mut notes = vec![format!(
         "resampled onto the input's {} Hz (rates: {})",
@@ -191,7 +216,10 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
         rep.rates_hz.iter().map(|(n, h)| format!("{n} {} Hz", num(*h, 4))).collect::<Vec<_>>().join(", ")
     )];
     if rep.dropped > 0 {
-        notes.push(format!("{} samples dropped (out of order, repeated or not finite)", rep.dropped));
+        notes.push(format!("{} samples dropped (repeated times or values not finite)", rep.dropped));
+    }
+    if rep.reordered > 0 {
+        warnings.push(format!("{} samples were out of time order and were sorted", rep.reordered));
     }
     if !rep.bridged.is_empty() {
         warnings.push(format!(
@@ -202,11 +230,12 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
             rep.bridged[0].2
         ));
     }
-    if let Some((t, g, s)) = rep.cut_at {
+    if !rep.cuts.is_empty() {
+        let list: Vec<String> =
+            rep.cuts.iter().map(|(t, g, s)| format!("{} s in {s} at {} s", num(*g, 3), num(*t, 5))).collect();
         warnings.push(format!(
-            "a {} s gap in {s} at {} s: the longest piece without one, {}-{} s, is used",
-            num(g, 3),
-            num(t, 5),
+            "gaps over 50 ms ({}): the longest piece without one, {}-{} s, is used",
+            list.join(", "),
             num(rep.span.0, 5),
             num(rep.span.1, 5)
         ));
@@ -216,6 +245,13 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
             "the vehicle is landed during part of {}-{} s: exclude the ground and the take-off with --from/--to",
             num(rep.span.0, 5),
             num(rep.span.1, 5)
+        ));
+    }
+    if !is_ulog && sig.dt >= 0.2 {
+        warnings.push(format!(
+            "the time column steps by {} (a {} Hz log): is it in milliseconds? it must be seconds",
+            num(sig.dt, 4),
+            num(1.0 / sig.dt, 3)
         ));
     }
     let opts = IdentifyOptions { band, order, delay, ..IdentifyOptions::default() };
@@ -231,12 +267,12 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
         (None, None) => "not identifiable".into(),
     };
     let status = if id.model.is_some() { Exit::Ok } else { Exit::Infeasible };
-    if let Some(dir) = &a.plot {
-        write_plots(dir, &id, &a.log, axis)?;
-    }
     if let Some(m) = &id.model {
+        if let Some(dir) = &a.plot {
+            write_plots(dir, &id, &a.log, axis)?;
+        }
         if let Some(p) = &a.output {
-            write_atomic(p, model_file(a, &id, m, &sig, &src).as_bytes())?;
+            write_atomic(p, model_file(a, &id, m, &sig, &src, &verdict, &warnings).as_bytes())?;
         }
         if let Some(p) = &a.frd {
             write_atomic(p, frd_csv(&id).as_bytes())?;
@@ -274,7 +310,7 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     crate::io::emit(None, &out)?;
     if let Some(u) = &id.unsupported {
         eprintln!("error: {}: {}", a.log.display(), u.message());
-        for p in outputs {
+        for p in outputs.iter().copied().chain(a.plot.as_deref()) {
             eprintln!("error: not writing {}: the data do not support a model (exit 3)", p.display());
         }
     }
@@ -361,6 +397,8 @@ fn model_file(
     m: &attune::ident::Fitted,
     sig: &attune::ident::Signals,
     src: &Source,
+    verdict: &str,
+    warnings: &[String],
 ) -> String {
     let list = |v: &[f64]| format!("[{}]", v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", "));
     let mut s = format!(
@@ -371,7 +409,10 @@ fn model_file(
     );
     s += &format!("name = {}\n", toml::Value::String(format!("{} (identified)", a.axis_name())));
     s += &format!("axis = \"{}\"\n", a.axis_name());
-    if !src.includes.is_empty() {
+    if src.includes.is_empty() {
+        s += "# includes: unknown for this log; if its output is the autopilot's filtered gyro and its input is stamped at the\n\
+              # gyro sample, add includes = [\"gyro_filter\", \"sampling\"] so that tune --autopilot does not add them twice\n";
+    } else {
         s += &format!(
             "# the logged output and stamps already contain these autopilot elements (tune --autopilot adds the others)\nincludes = [{}]\n",
             src.includes.iter().map(|i| format!("\"{i}\"")).collect::<Vec<_>>().join(", ")
@@ -399,6 +440,11 @@ fn model_file(
         id.coherence_min.unwrap_or(0.0),
         1.0 / sig.dt,
         id.vaf_percent.unwrap_or(0.0)
+    );
+    s += &format!("verdict = {}\n", toml::Value::String(verdict.to_string()));
+    s += &format!(
+        "warnings = [{}]\n",
+        warnings.iter().map(|w| toml::Value::String(w.clone()).to_string()).collect::<Vec<_>>().join(", ")
     );
     s
 }

@@ -1,5 +1,13 @@
 //! Command-line definitions (clap derive).
 
+mod identify;
+mod simulate;
+mod sweep;
+
+pub use identify::IdentifyArgs;
+pub use simulate::SimulateArgs;
+pub use sweep::{SweepArgs, SweepFormat};
+
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -141,46 +149,6 @@ pub enum Command {
     /// file); 3 the data cannot support a model (too little excitation or coherence, a sample
     /// rate too low for the band, too short a segment): the message says what to fly or log.
     Identify(Box<IdentifyArgs>),
-}
-
-#[derive(Args, Debug)]
-pub struct IdentifyArgs {
-    /// The flight log: a PX4 ULog (.ulg) or a CSV with a header (time_s,u,y[,r] by default).
-    #[arg(value_name = "LOG")]
-    pub log: PathBuf,
-    /// The axis to identify.
-    #[arg(long, value_enum)]
-    pub axis: AxisArg,
-    /// Start of the segment (s, in the log's time).
-    #[arg(long, value_name = "S")]
-    pub from: Option<f64>,
-    /// End of the segment (s).
-    #[arg(long, value_name = "S")]
-    pub to: Option<f64>,
-    /// The fit band LO:HI (rad/s); default: where the coherence is >= 0.6, below Nyquist/3.
-    #[arg(long, value_name = "LO:HI")]
-    pub band: Option<String>,
-    /// Model order: auto (search 2/0 ... 5/2) or NP/NZ, e.g. 3/1.
-    #[arg(long, default_value = "auto", value_name = "auto|NP/NZ")]
-    pub order: String,
-    /// Delay: auto (fitted) or a value in seconds.
-    #[arg(long, default_value = "auto", value_name = "auto|SECONDS")]
-    pub delay: String,
-    /// CSV column names: time=..,u=..,y=..,r=.. (defaults time_s, u, y, r).
-    #[arg(long, value_name = "time=..,u=..,y=..,r=..")]
-    pub columns: Option<String>,
-    /// Write the model file (what `tune` reads).
-    #[arg(short = 'o', long = "output", value_name = "MODEL.toml")]
-    pub output: Option<PathBuf>,
-    /// Write the measured response as an [frd] CSV (omega_rad_s, mag_db, phase_deg, coherence).
-    #[arg(long, value_name = "FRD.csv")]
-    pub frd: Option<PathBuf>,
-    /// Write bode.svg and validation.svg into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub plot: Option<PathBuf>,
-    /// Report format.
-    #[arg(long, value_enum, default_value_t = Format::Text)]
-    pub format: Format,
 }
 
 #[derive(Args, Debug)]
@@ -402,148 +370,6 @@ pub struct AnalyzeArgs {
     pub plot: PlotArgs,
     #[command(flatten)]
     pub export: ExportArgs,
-}
-
-#[derive(Args, Debug)]
-pub struct SimulateArgs {
-    /// The rate model used for every axis not given by --roll/--pitch/--yaw.
-    #[arg(value_name = "MODEL")]
-    pub model: Option<PathBuf>,
-    /// Roll rate model.
-    #[arg(long, value_name = "MODEL")]
-    pub roll: Option<PathBuf>,
-    /// Pitch rate model.
-    #[arg(long, value_name = "MODEL")]
-    pub pitch: Option<PathBuf>,
-    /// Yaw rate model.
-    #[arg(long, value_name = "MODEL")]
-    pub yaw: Option<PathBuf>,
-    /// A gains file written by `tune` (one axis: used for all three; or [roll], [pitch], [yaw]).
-    #[arg(long, value_name = "FILE")]
-    pub gains: PathBuf,
-    /// The law (default: the gains file's).
-    #[arg(long, value_enum)]
-    pub arch: Option<ArchArg>,
-    /// step, doublet, sweep, rotation, or a scenario TOML file.
-    #[arg(long, default_value = "doublet", value_name = "KIND|FILE")]
-    pub scenario: String,
-    /// Amplitude of steps, doublets and sweeps (degrees).
-    #[arg(long, value_name = "DEG")]
-    pub amplitude_deg: Option<f64>,
-    /// Axes commanded together, e.g. `roll,pitch` (the paper's 45° flight test).
-    #[arg(long, value_name = "AXES", default_value = "pitch")]
-    pub axes: String,
-    /// Doublet half-period T (s).
-    #[arg(long, value_name = "S")]
-    pub half_period: Option<f64>,
-    /// Sweep start frequency (rad/s).
-    #[arg(long, value_name = "RAD_S")]
-    pub w1: Option<f64>,
-    /// Sweep end frequency (rad/s).
-    #[arg(long, value_name = "RAD_S")]
-    pub w2: Option<f64>,
-    /// Sweep length (s).
-    #[arg(long, value_name = "S")]
-    pub sweep_length: Option<f64>,
-    /// Rotation axis `x,y,z` (body frame; normalised).
-    #[arg(long, value_name = "X,Y,Z")]
-    pub rotation_axis: Option<String>,
-    /// Rotation angle (degrees, up to 180).
-    #[arg(long, value_name = "DEG")]
-    pub angle_deg: Option<f64>,
-    /// Time of the command (s).
-    #[arg(long, value_name = "S")]
-    pub start: Option<f64>,
-    /// Simulation length (s); default from the scenario.
-    #[arg(long, value_name = "S")]
-    pub duration: Option<f64>,
-    /// Step of the simulation and rate of the controller (s); default 1 ms, or the autopilot's
-    /// rate-loop period with --autopilot.
-    #[arg(long, value_name = "S")]
-    pub dt: Option<f64>,
-    /// Reference filter natural frequency ω_n (rad/s), eqs 50-51.
-    #[arg(long, default_value_t = 20.0, value_name = "RAD_S")]
-    pub filter_wn: f64,
-    /// Reference filter damping ξ.
-    #[arg(long, default_value_t = 1.0, value_name = "XI")]
-    pub filter_xi: f64,
-    /// Saturation of the normalised torque, or `none`.
-    #[arg(long, default_value = "1.0", value_name = "SAT|none")]
-    pub saturation: String,
-    /// Diagonal inertia `Jx,Jy,Jz` (model torque units per rad/s²) to add the gyroscopic
-    /// coupling −ω×Jω; off by default.
-    #[arg(long, value_name = "JX,JY,JZ")]
-    pub inertia: Option<String>,
-    /// Feed the filtered reference rate forward in the cascade (eq 34); the paper's tables
-    /// use the law without it (eq 18).
-    #[arg(long)]
-    pub feedforward: bool,
-    #[command(flatten)]
-    pub ap: AutopilotArgs,
-    /// Write the time series as CSV.
-    #[arg(short = 'o', long = "output", value_name = "FILE")]
-    pub output: Option<PathBuf>,
-    /// Write an SVG of reference, filtered reference and attitude per axis.
-    #[arg(long, value_name = "FILE")]
-    pub plot: Option<PathBuf>,
-    /// Summary format on standard output.
-    #[arg(long, value_enum, default_value_t = Format::Text)]
-    pub format: Format,
-}
-
-/// Sweep output formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum SweepFormat {
-    /// Comma-separated values with a header.
-    Csv,
-    /// One JSON object per line.
-    Jsonl,
-}
-
-#[derive(Args, Debug)]
-pub struct SweepArgs {
-    /// The single-axis model (TOML model file).
-    #[arg(value_name = "MODEL")]
-    pub model: PathBuf,
-    /// Laws, comma-separated: cascade, pi or cascade,pi.
-    #[arg(long, value_name = "ARCH[,ARCH]", default_value = "cascade")]
-    pub arch: String,
-    /// Requirement files, or directories of them (*.toml, in name order). Takes every
-    /// following word, so give MODEL before it.
-    #[arg(long, value_name = "FILE|DIR", num_args = 1..)]
-    pub reqs: Vec<PathBuf>,
-    /// Base requirement for --grid when --reqs is not given (a shipped name or a file).
-    #[arg(long, value_name = "NAME|FILE", default_value = "lbw")]
-    pub req: String,
-    /// A grid axis over a requirement key: `drb=2:12:0.5` (LO:HI:STEP) or `hf_db=3,6,8`.
-    /// Keys: drb, hf_db, lf_db, sensitivity.k/p/z, control.k/p/z. Repeatable (cartesian product).
-    #[arg(long, value_name = "KEY=SPEC")]
-    pub grid: Vec<String>,
-    /// A set of fixed gains, e.g. `kd=0`; `none` for none. Each occurrence is one set.
-    #[arg(long, value_name = "SET")]
-    pub fix: Vec<String>,
-    #[command(flatten)]
-    pub search: SearchArgs,
-    #[command(flatten)]
-    pub lp: LoopArgs,
-    /// Results file (written as cases finish).
-    #[arg(short = 'o', long = "output", value_name = "FILE")]
-    pub output: PathBuf,
-    /// Format of the results; default from the extension (.jsonl), else csv.
-    #[arg(long, value_enum)]
-    pub format: Option<SweepFormat>,
-    /// Skip the cases already in the output file and append the rest.
-    #[arg(long)]
-    pub resume: bool,
-    /// Run only the cases with index ≡ I−1 (mod N), e.g. `--shard 2/3`.
-    #[arg(long, value_name = "I/N")]
-    pub shard: Option<String>,
-    /// Worker threads, 1 to 256 (default: all cores).
-    #[arg(long, value_name = "N", value_parser = parse_threads)]
-    pub threads: Option<usize>,
-    /// Draw the trade-off (drb.svg, js.svg) from the finished results file into DIR.
-    #[arg(long, value_name = "DIR")]
-    pub plot: Option<PathBuf>,
 }
 
 /// The largest `--starts`: each start holds its optimiser state, so the count bounds memory.
