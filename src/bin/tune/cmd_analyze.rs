@@ -218,17 +218,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             ap.profile.spec.autopilot.display(),
             model_path.display()
         )];
-        let w = crate::emit::write(&targets, &axes, &header, None, args.output.force)?;
-        for n in &w.notes {
-            if n.starts_with("error:") {
-                eprintln!("{n}");
-            } else {
-                eprintln!("note: {n}");
-            }
-        }
-        if w.refused {
-            status = worst(status, Exit::Infeasible);
-        }
+        crate::emit::write(&targets, &axes, &header, None, args.output.force)?.finish(&mut status);
     }
     if let Some(dir) = &args.plot.plot {
         let designs: Vec<crate::plots::PlotDesign> = entries

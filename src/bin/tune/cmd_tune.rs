@@ -295,17 +295,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             jobs.iter().map(|j| j.model_path.display().to_string()).collect::<Vec<_>>().join(", ")
         )];
         let design_unsafe = unsafe_run.then_some("no feasible stabilising design was found");
-        let w = emit::write(&emit_targets, &axes, &header, design_unsafe, args.output.force)?;
-        for n in &w.notes {
-            if n.starts_with("error:") {
-                eprintln!("{n}");
-            } else {
-                eprintln!("note: {n}");
-            }
-        }
-        if w.refused {
-            status = worst(status, Exit::Infeasible);
-        }
+        emit::write(&emit_targets, &axes, &header, design_unsafe, args.output.force)?.finish(&mut status);
     }
     if let Some(dir) = &args.plot.plot {
         let designs: Vec<crate::plots::PlotDesign> = jobs

@@ -130,6 +130,22 @@ pub struct Written {
     pub refused: bool,
 }
 
+impl Written {
+    /// Prints the notes (errors as errors) and makes a refusal the run's status (exit 3).
+    pub fn finish(&self, status: &mut crate::exit::Exit) {
+        for n in &self.notes {
+            if n.starts_with("error:") {
+                eprintln!("{n}");
+            } else {
+                eprintln!("note: {n}");
+            }
+        }
+        if self.refused {
+            *status = crate::exit::worst(*status, crate::exit::Exit::Infeasible);
+        }
+    }
+}
+
 /// Exports every axis; `design_unsafe` is the reason the tuned design itself is unsafe
 /// (written only with `force`).
 pub fn write(

@@ -321,17 +321,7 @@ pub fn tune(
             path.display()
         )];
         let why = (!feasible).then_some("some member of the family is unstable or has J_R > 1");
-        let w = crate::emit::write(targets, &axes, &header, why, args.output.force)?;
-        for n in &w.notes {
-            if n.starts_with("error:") {
-                eprintln!("{n}");
-            } else {
-                eprintln!("note: {n}");
-            }
-        }
-        if w.refused {
-            status = worst(status, Exit::Infeasible);
-        }
+        crate::emit::write(targets, &axes, &header, why, args.output.force)?.finish(&mut status);
     }
     if let Some(dir) = &args.plot.plot {
         plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args, applied.as_ref())?;
