@@ -20,7 +20,9 @@ fn phase_err(a: C64, b: C64) -> f64 {
     ((a / b).arg()).to_degrees().abs()
 }
 
-/// The two plants: the reference pitch model, and one with a lightly damped frame mode.
+/// The two plants: the reference pitch model, and one with a lightly damped frame mode (it
+/// needs the output grid's 40 points per decade: at 20 the estimate near the mode was off by
+/// up to 26° and the fit by 12.5°).
 fn flights() -> Vec<(&'static str, Flight)> {
     let mut mode = Flight::reference();
     // K/((s + 4)(s/40 + 1)) with a frame mode at 110 rad/s, ζ = 0.1.
@@ -64,19 +66,28 @@ fn the_identified_pitch_model_matches_the_flown_plant_in_the_band() {
     let (db_err, deg_err, id) = check("pitch", &flights()[0].1);
     assert!(db_err < 1.0 && deg_err < 5.0, "{db_err} dB, {deg_err}°");
     assert_eq!(id.method, Method::ClosedLoop);
-    // The delay: the flown plant's 5.5 ms plus half a 1 ms sample, plus the 80 Hz gyro filter's
-    // low-frequency group delay √2/ω_c = 2.8 ms, is 8.8 ms; a 2/1 model over 16-140 rad/s puts
-    // more of the low-frequency poles' phase into its delay.
     let tau = id.model.unwrap().model.delay();
-    assert!((0.005..0.015).contains(&tau), "{tau}");
+    let want = equivalent_delay(&flights()[0].1);
+    assert!((tau - want).abs() < 1e-3, "delay {tau} s, the logged response's {want} s");
+}
+
+/// The delay of the logged response: the plant's and the computation's, half a sample of hold,
+/// and the gyro filter's low-frequency group delay √2/ω_c (2.8 ms at 80 Hz), which a model
+/// without the filter's poles carries as delay.
+fn equivalent_delay(f: &Flight) -> f64 {
+    f.plant_delay
+        + f.compute_delay
+        + 0.5 / f.rate_hz
+        + std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * f.gyro_hz)
 }
 
 #[test]
-#[ignore = "open (issue 14): with a frame mode at 110 rad/s (ζ 0.1) the closed-loop estimate is off by up to \
-            26° at high coherence near the mode, and the 5/2 fit misses by 1.55 dB and 12.5° (bound 1 dB, 5°)"]
 fn the_identified_frame_mode_model_matches_the_flown_plant_in_the_band() {
-    let (db_err, deg_err, _) = check("frame mode", &flights()[1].1);
+    let f = &flights()[1].1;
+    let (db_err, deg_err, id) = check("frame mode", f);
     assert!(db_err < 1.0 && deg_err < 5.0, "{db_err} dB, {deg_err}°");
+    let tau = id.model.unwrap().model.delay();
+    assert!((tau - equivalent_delay(f)).abs() < 1e-3, "delay {tau} s, the logged response's {} s", equivalent_delay(f));
 }
 
 #[test]

@@ -52,7 +52,8 @@ pub struct SpectraOptions {
 
 impl Default for SpectraOptions {
     fn default() -> Self {
-        SpectraOptions { windows_s: vec![25.0, 12.0, 6.0, 3.0, 1.5, 0.75], omega_range: (0.5, 150.0), per_decade: 20 }
+        // 40 points per decade: 20 smeared a lightly damped frame mode (ζ 0.1) by up to 26°.
+        SpectraOptions { windows_s: vec![25.0, 12.0, 6.0, 3.0, 1.5, 0.75], omega_range: (0.5, 150.0), per_decade: 40 }
     }
 }
 

@@ -56,7 +56,7 @@ impl Flight {
             gains: [0.1928185, 0.3858446, 0.005082899, 3.312166],
             chirp: (3.0, 0.2, 22.0, 70.0),
             t_chirp: 5.0,
-            doublets: (1.0, 0.15),
+            doublets: (3.0, 0.15),
             duration: 100.0,
             disturbance: (0.02, 2.0),
             gyro_noise: 0.01,
