@@ -3,7 +3,6 @@
 
 mod common;
 
-use attune::arch::{Arch, ControlLaw};
 use attune::autopilot::{Included, Profile, ProfileSpec};
 use attune::linalg::C64;
 use attune::lti::TransferFunction;
@@ -32,13 +31,7 @@ fn profile(spec: &str, sets: &[(&str, f64)]) -> Profile {
 
 /// The controller row of a profile's law at `jω` for gains `g`.
 fn row(p: &Profile, g: &[f64; 4], w: f64) -> [C64; 3] {
-    let lm = p.loop_model(Included::default()).unwrap();
-    let law = ControlLaw::new(Arch::Cascade)
-        .with_deriv_filter(Some(lm.deriv_filter))
-        .unwrap()
-        .with_elements(lm.elements)
-        .unwrap();
-    law.row(C64::new(0.0, w), g).k
+    p.loop_model(Included::default()).unwrap().law().unwrap().row(C64::new(0.0, w), g).k
 }
 
 #[test]
@@ -116,12 +109,7 @@ fn the_hold_as_half_a_sample_of_delay_is_measured() {
     for (rate, bound) in [(400.0, 0.01), (250.0, 0.02)] {
         let t = 1.0 / rate;
         let p = profile("px4@1.15", &[("IMU_GYRO_RATEMAX", rate)]);
-        let lm = p.loop_model(Included::default()).unwrap();
-        let law = ControlLaw::new(Arch::Cascade)
-            .with_deriv_filter(Some(lm.deriv_filter))
-            .unwrap()
-            .with_elements(lm.elements)
-            .unwrap();
+        let law = p.loop_model(Included::default()).unwrap().law().unwrap();
         let ws = 2.0 * std::f64::consts::PI / t;
         let mut worst = 0.0f64;
         let mut peak = (0.0f64, 0.0f64);

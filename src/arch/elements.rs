@@ -182,37 +182,41 @@ impl LoopElements {
     }
 }
 
+/// The frequency-dependent factors of the law at `s`: the attitude and rate paths through
+/// their filters (`F_t F_e`, `F_q F_e`), `PI`, `D` and `F_q`.
+#[inline]
+fn factors(s: C64, inv_s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> (C64, C64, C64, C64, C64) {
+    let [kp, ki, _, _] = *g;
+    let (fq, ft, fe) = (e.rate_filter.eval(s), e.target_filter.eval(s), e.error_filter.eval(s));
+    (ft * fe, fq * fe, inv_s * ki + kp, s * n / (s + n), fq)
+}
+
 /// `K(s)` of the cascade with elements, and its gain derivatives (`n` the D filter in rad/s).
 pub fn row(s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> super::ControllerRow {
-    let [kp, ki, kd, kr] = *g;
     let zero = C64::new(0.0, 0.0);
     let inv_s = C64::new(1.0, 0.0) / s;
-    let (fq, ft, fe) = (e.rate_filter.eval(s), e.target_filter.eval(s), e.error_filter.eval(s));
-    let d = s * n / (s + n);
-    let pi = inv_s * ki + kp;
-    let (th, q) = (ft * fe * kr, fq * fe);
-    if e.d_on_error {
-        let c = pi + d * kd;
-        super::ControllerRow {
-            k: [-th * c, -q * c, zero],
-            dk: [[-th, -q, zero], [-th * inv_s, -q * inv_s, zero], [-th * d, -q * d, zero], [-ft * fe * c, zero, zero]],
-        }
+    let k = row_value(s, inv_s, g, n, e);
+    let (th1, q, pi, d, fq) = factors(s, inv_s, g, n, e);
+    let th = th1 * g[3];
+    let dk = if e.d_on_error {
+        [
+            [-th, -q, zero],
+            [-th * inv_s, -q * inv_s, zero],
+            [-th * d, -q * d, zero],
+            [-th1 * (pi + d * g[2]), zero, zero],
+        ]
     } else {
-        super::ControllerRow {
-            k: [-th * pi, -q * pi - d * fq * kd, zero],
-            dk: [[-th, -q, zero], [-th * inv_s, -q * inv_s, zero], [zero, -d * fq, zero], [-ft * fe * pi, zero, zero]],
-        }
-    }
+        [[-th, -q, zero], [-th * inv_s, -q * inv_s, zero], [zero, -d * fq, zero], [-th1 * pi, zero, zero]]
+    };
+    super::ControllerRow { k, dk }
 }
 
 /// `K(s)` alone (the hot path of grid evaluations).
 #[inline]
 pub fn row_value(s: C64, inv_s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> [C64; 3] {
-    let [kp, ki, kd, kr] = *g;
-    let (fq, ft, fe) = (e.rate_filter.eval(s), e.target_filter.eval(s), e.error_filter.eval(s));
-    let d = s * n / (s + n);
-    let pi = inv_s * ki + kp;
-    let (th, q) = (ft * fe * kr, fq * fe);
+    let kd = g[2];
+    let (tf, q, pi, d, fq) = factors(s, inv_s, g, n, e);
+    let th = tf * g[3];
     if e.d_on_error {
         let c = pi + d * kd;
         [-th * c, -q * c, C64::new(0.0, 0.0)]

@@ -165,7 +165,7 @@ pub struct Included {
     pub sampling: bool,
 }
 
-/// The loop a profile describes, ready for [`crate::arch::ControlLaw::with_elements`].
+/// The loop a profile describes, ready for [`LoopModel::law`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoopModel {
     /// The filters and where D acts.
@@ -185,6 +185,15 @@ pub struct LoopModel {
     pub integrator_limit: Option<f64>,
     /// How each element was modelled, for the report.
     pub notes: Vec<String>,
+}
+
+impl LoopModel {
+    /// The cascade in this loop: its D filter and elements.
+    pub fn law(&self) -> Result<crate::arch::ControlLaw> {
+        crate::arch::ControlLaw::new(Arch::Cascade)
+            .with_deriv_filter(Some(self.deriv_filter))?
+            .with_elements(self.elements)
+    }
 }
 
 /// One exported parameter.
@@ -428,6 +437,28 @@ pub fn range_text(r: (f64, Option<f64>)) -> String {
         Some(hi) => format!("[{}, {}]", crate::fmt_short(r.0, 6), crate::fmt_short(hi, 6)),
         None => format!("[{}, inf)", crate::fmt_short(r.0, 6)),
     }
+}
+
+/// The delay sampling adds (half a sample of the loop's hold plus the computation delay), or 0
+/// when the model already holds it; the note says which.
+pub(crate) fn sampling_delay(
+    loop_name: &str,
+    rate_hz: f64,
+    compute_s: f64,
+    included: Included,
+    notes: &mut Vec<String>,
+) -> f64 {
+    if included.sampling {
+        notes.push(format!("{loop_name} hold and computation delay: in the model's delay, not added"));
+        return 0.0;
+    }
+    let t = 0.5 / rate_hz + compute_s;
+    notes.push(format!(
+        "{loop_name} at {} Hz: hold (half a sample) + computation = {} ms added to the delay",
+        crate::fmt_short(rate_hz, 4),
+        crate::fmt_short(t * 1e3, 4)
+    ));
+    t
 }
 
 /// `2π f`.

@@ -156,17 +156,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         crate::fmt_short(500.0 / att_hz, 4)
     ));
     let compute = p.get("compute_delay_ms") * 1e-3;
-    let extra_delay = if included.sampling {
-        notes.push("rate-loop hold and computation delay: in the model's delay, not added".into());
-        0.0
-    } else {
-        notes.push(format!(
-            "rate loop at {} Hz: hold (half a sample) + computation = {} ms added to the delay",
-            crate::fmt_short(rate_hz, 4),
-            crate::fmt_short((0.5 / rate_hz + compute) * 1e3, 4)
-        ));
-        0.5 / rate_hz + compute
-    };
+    let extra_delay = super::sampling_delay("rate loop", rate_hz, compute, included, &mut notes);
     if p.get(&rate_name(axis, "FF")) != 0.0 {
         notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rate_name(axis, "FF")));
     }

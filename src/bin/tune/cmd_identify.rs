@@ -189,15 +189,21 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     }
     let axis: attune::spec::Axis = a.axis.into();
     let t0 = Instant::now();
-    let head = std::fs::read(&a.log).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
-    let is_ulog = head.starts_with(b"ULog");
+    let mut head = [0u8; 4];
+    {
+        use std::io::Read;
+        let mut f =
+            std::fs::File::open(&a.log).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
+        let n = f.read(&mut head).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
+        head[n..].fill(0);
+    }
+    let is_ulog = &head == b"ULog";
     if !is_ulog && a.log.extension().is_some_and(|e| e == "ulg") {
         return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", a.log.display())));
     }
     if is_ulog && a.columns.is_some() {
         return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
     }
-    drop(head);
     let (u, y, r, mut src) =
         if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
     let truncated = src.warnings.iter().find(|w| w.contains("does not end cleanly")).cloned();

@@ -166,7 +166,6 @@ pub fn write(
     for a in axes {
         let scale = torque_scale(a.input).map_err(|e| bad_input(format!("--emit: {e}")))?;
         let ex = a.applied.profile.export(&a.gains, scale).map_err(|e| bad_input(format!("--emit: {e}")))?;
-        let tuned = analyze(a.problem, &a.gains).map_err(|e| failure(format!("--emit: {e}")))?;
         let flown = analyze(a.problem, &ex.flown).map_err(|e| failure(format!("--emit: {e}")))?;
         for p in ex.params.iter().filter(|p| p.clamped_from.is_some()) {
             clamps.push(format!(
@@ -178,6 +177,7 @@ pub fn write(
             ));
         }
         if ex.clamped() {
+            let tuned = analyze(a.problem, &a.gains).map_err(|e| failure(format!("--emit: {e}")))?;
             notes.push(format!(
                 "{}: as it will fly (clamped): J_S {} -> {}, J_R {} -> {}{}",
                 a.axis.name(),

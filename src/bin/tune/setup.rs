@@ -159,10 +159,7 @@ pub fn build_problem(
                     ap.profile.spec.autopilot.display()
                 )));
             }
-            let law = ControlLaw::new(arch)
-                .with_deriv_filter(Some(ap.lm.deriv_filter))
-                .and_then(|l| l.with_elements(ap.lm.elements))
-                .map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+            let law = ap.lm.law().map_err(|e| bad_input(format!("--autopilot: {e}")))?;
             let plant = plant
                 .with_extra_delay(ap.lm.extra_delay)
                 .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))?;
