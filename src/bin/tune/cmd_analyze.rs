@@ -1,16 +1,20 @@
 //! `tune analyze`: the report for given gains.
 
+use crate::autopilot::Applied;
 use crate::cli::AnalyzeArgs;
 use crate::exit::{bad_input, lib_error, worst, Exit};
 use crate::io::read_text;
+use crate::output::Output;
+use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, ReportSet, Search};
-use crate::setup::{build_problem, load_plant, load_requirement, report_format};
+use crate::robust::{load_family, LoadedFamily};
+use crate::setup::{build_problem, load_plant, load_requirement, Loaded};
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::gains::parse_inline;
-use attune::spec::GainsFile;
-use attune::tuning::analyze;
-use std::path::Path;
+use attune::spec::{GainsFile, Requirement};
+use attune::tuning::{analyze, Problem};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Reads `--gains`: a file written by `tune`, or inline values. Returns the gains, the
@@ -43,13 +47,42 @@ pub fn load_gains(
 }
 
 /// One gain set to analyse.
-struct Entry {
-    label: String,
-    gains: attune::arch::Gains,
-    deriv_filter: Option<f64>,
+pub struct Entry {
+    pub label: String,
+    pub gains: attune::arch::Gains,
+    /// Its problem: the model's loop with the entry's derivative filter.
+    pub problem: Problem,
 }
 
-pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
+/// The plant(s) analysed: the model's, or with `--robust` its whole family.
+pub enum Plants {
+    One(Loaded),
+    Family(LoadedFamily),
+}
+
+impl Plants {
+    pub fn nominal(&self) -> &Loaded {
+        match self {
+            Plants::One(l) => l,
+            Plants::Family(f) => &f.nominal,
+        }
+    }
+}
+
+/// The validated `tune analyze`: the gain sets with their problems, and where results go.
+pub struct Config {
+    pub model_path: PathBuf,
+    pub plants: Plants,
+    pub applied: Option<Applied>,
+    pub entries: Vec<Entry>,
+    pub req: Requirement,
+    pub out: Output,
+    pub targets: Vec<(crate::emit::Format, PathBuf)>,
+    pub plot: Option<Plot>,
+}
+
+/// Validates the arguments of `tune analyze` and reads its inputs (no analysis yet).
+pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     let mut compare = args.compare.clone();
     let model_path = match &args.model {
         Some(m) => m.clone(),
@@ -65,18 +98,35 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         let emits = crate::emit::targets_unchecked(&args.export)?;
         let mut outputs: Vec<&Path> = args.output.output.as_deref().into_iter().collect();
         outputs.extend(emits.iter().map(|(_, p)| p.as_path()));
-        crate::io::refuse_clobber(&outputs, &inputs)?;
+        crate::io::check_outputs(
+            &outputs,
+            args.plot.plot.as_deref().map(|d| (d, &crate::plots::FIGURES[..])),
+            &inputs,
+        )?;
     }
     let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
     let targets = crate::emit::targets(&args.export, cfg.as_ref())?;
-    let loaded = load_plant(&model_path)?;
+    let plot = crate::plots::config(&args.plot)?;
+    let out = Output::new(&args.output);
+    if args.robust && (!targets.is_empty() || plot.is_some()) {
+        return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
+    }
+    if !targets.is_empty() && !compare.is_empty() {
+        return Err(bad_input("--emit exports one gain set; drop --compare"));
+    }
+    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
+    let req = load_requirement(req_arg)?;
+    let plants =
+        if args.robust { Plants::Family(load_family(&model_path)?) } else { Plants::One(load_plant(&model_path)?) };
+    let loaded = plants.nominal();
     let axis = args.export.axis.map(Into::into).or(loaded.model.axis);
     let applied = match &cfg {
         Some(c) => Some(c.apply(axis, loaded.model.includes, &model_path, false)?),
         None => None,
     };
     let arch_arg: Option<Arch> = args.problem.arch.map(Into::into);
-    let mut entries = Vec::new();
+    // The gain sets, each with the derivative filter it was tuned with.
+    let mut sets: Vec<(String, attune::arch::Gains, Option<f64>)> = Vec::new();
     if args.gains.is_none() && compare.is_empty() {
         // The vehicle's current gains, from --params.
         let (Some(ap), Some(c)) = (&applied, &cfg) else {
@@ -89,7 +139,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         if !missing.is_empty() {
             eprintln!("warning: --params: the file lacks {}; the release defaults are used", missing.join(", "));
         }
-        entries.push(Entry { label: "vehicle".into(), gains, deriv_filter: None });
+        sets.push(("vehicle".into(), gains, None));
     }
     if let (Some(ap), true) = (&applied, args.gains.is_some() || !compare.is_empty()) {
         ap.refuse_gain_overrides("given with --gains")?;
@@ -117,71 +167,74 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
         let (gains, f, tuned) = load_gains(g, arch_arg, loaded.model.axis)?;
         let label = if Path::new(g).exists() { stem(Path::new(g)) } else { "gains".to_string() };
         check_loop(&label, &tuned)?;
-        entries.push(Entry { label, gains, deriv_filter: f });
+        sets.push((label, gains, f));
     }
     for path in &compare {
         let (gains, f, tuned) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
         check_loop(&stem(path), &tuned)?;
-        entries.push(Entry { label: stem(path), gains, deriv_filter: f });
+        sets.push((stem(path), gains, f));
     }
-    if args.robust {
-        if !targets.is_empty() || args.plot.plot.is_some() {
-            return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
-        }
-        let e: Vec<(String, attune::arch::Gains, Option<f64>)> =
-            entries.iter().map(|e| (e.label.clone(), e.gains, e.deriv_filter)).collect();
-        return crate::robust::analyze_gains(args, &model_path, &e, applied.as_ref());
-    }
-    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
-    let req = load_requirement(req_arg)?;
-    let fmt = report_format(&args.output);
-    if entries.len() > 1 && fmt == crate::cli::ReportFormat::Toml {
+    if sets.len() > 1 && out.format == crate::cli::ReportFormat::Toml {
         return Err(bad_input("--format toml writes one gains file; use text or json with --compare"));
     }
-    let mut reports = Vec::new();
-    let mut problems = Vec::new();
-    let mut analyses = Vec::new();
-    let mut status = Exit::Ok;
-    for e in &entries {
+    // --emit needs an exportable law and model (a torque model needs its scale).
+    if !targets.is_empty() {
+        for (_, g, _) in &sets {
+            crate::emit::exportable(g.arch, loaded.model.input)
+                .map_err(|e| bad_input(format!("--emit: {}: {e}", model_path.display())))?;
+        }
+    }
+    let mut entries = Vec::new();
+    for (label, gains, filter) in sets {
         let mut pargs = args.problem.clone();
         match &applied {
             // The profile's D filter is the vehicle's; a gains file tuned with another says so.
             Some(ap) => {
-                if let Some(n) = e.deriv_filter.filter(|n| (n - ap.lm.deriv_filter).abs() > 1e-9 * n) {
+                if let Some(n) = filter.filter(|n| (n - ap.lm.deriv_filter).abs() > 1e-9 * n) {
                     eprintln!(
-                        "warning: {}: tuned with N = {} rad/s; the {} loop's D filter is N = {} rad/s, which is analysed",
-                        e.label,
+                        "warning: {label}: tuned with N = {} rad/s; the {} loop's D filter is N = {} rad/s, which is analysed",
                         crate::fmt::num(n, 5),
                         ap.profile.spec.autopilot.display(),
                         crate::fmt::num(ap.lm.deriv_filter, 5)
                     );
                 }
             }
-            None if pargs.lp.deriv_filter.is_none() => pargs.lp.deriv_filter = e.deriv_filter,
+            None if pargs.lp.deriv_filter.is_none() => pargs.lp.deriv_filter = filter,
             None => {}
         }
-        let problem = build_problem(&loaded.plant, e.gains.arch, &pargs, &req, &model_path, applied.as_ref())?;
+        let problem = build_problem(&loaded.plant, gains.arch, &pargs, &req, &model_path, applied.as_ref())?;
+        entries.push(Entry { label, gains, problem });
+    }
+    Ok(Config { model_path, plants, applied, entries, req, out, targets, plot })
+}
+
+/// Analyses the validated gain sets, writes the report, the export and the figures.
+pub fn run(cfg: Config) -> Result<Exit> {
+    if let Plants::Family(lf) = &cfg.plants {
+        return crate::robust::analyze_gains(&cfg, lf);
+    }
+    let loaded = cfg.plants.nominal();
+    let model_path = &cfg.model_path;
+    let mut analyses = Vec::new();
+    let mut status = Exit::Ok;
+    for e in &cfg.entries {
         let t0 = Instant::now();
-        let a = analyze(&problem, &e.gains).map_err(|err| lib_error(model_path.display(), err))?;
-        let seconds = t0.elapsed().as_secs_f64();
-        let s = crate::exit::exit_of_outcome(a.outcome());
+        let a = analyze(&e.problem, &e.gains).map_err(|err| lib_error(model_path.display(), err))?;
         // The worst status of all designs.
-        status = worst(status, s);
-        reports.push((e.label.clone(), seconds));
-        problems.push(problem);
-        analyses.push(a);
+        status = worst(status, crate::exit::exit_of_outcome(a.outcome()));
+        analyses.push((a, t0.elapsed().as_secs_f64()));
     }
     let model = model_path.display().to_string();
-    let mut set = ReportSet::new(entries.len() > 1, fmt);
+    let mut set = ReportSet::new(cfg.entries.len() > 1, cfg.out.format);
     let mut warnings_all = Vec::new();
-    for ((label, seconds), (problem, a)) in reports.iter().zip(problems.iter().zip(&analyses)) {
-        let warnings = Report::delay_warnings(problem, a);
+    for (e, (a, seconds)) in cfg.entries.iter().zip(&analyses) {
+        let warnings = Report::delay_warnings(&e.problem, a);
         let report = Report {
             model: &model,
             model_name: loaded.model.name.as_deref(),
             axis: loaded.model.axis,
-            requirement: &req,
-            problem,
+            requirement: &cfg.req,
+            problem: &e.problem,
             analysis: a,
             search: Search::analysis(1),
             seconds: *seconds,
@@ -189,51 +242,46 @@ pub fn run(args: &AnalyzeArgs) -> Result<Exit> {
             notes: loaded.frd.iter().map(|f| f.note()).collect(),
             measured: loaded.frd.as_ref().map(|f| f.json()),
             extra: None,
-            autopilot: applied.as_ref().map(|a| a.section()),
+            autopilot: cfg.applied.as_ref().map(|a| a.section()),
         };
-        warnings_all.extend(warnings.into_iter().map(|w| format!("{label}: {w}")));
-        set.push(label, &report);
+        warnings_all.extend(warnings.into_iter().map(|w| format!("{}: {w}", e.label)));
+        set.push(&e.label, &report);
     }
-    let out = set.render()?;
-    crate::io::emit(args.output.output.as_deref(), &out)?;
+    cfg.out.write(&set.render()?, None)?;
     for w in &warnings_all {
         eprintln!("warning: {w}");
     }
-    if let (false, Some(ap)) = (targets.is_empty(), &applied) {
-        if entries.len() != 1 {
-            return Err(bad_input("--emit exports one gain set; drop --compare"));
-        }
-        let axis = ap.profile.axis;
+    if let (false, Some(ap)) = (cfg.targets.is_empty(), &cfg.applied) {
+        let e = &cfg.entries[0];
         let axes = [crate::emit::ExportAxis {
-            axis,
-            gains: entries[0].gains,
-            problem: &problems[0],
+            axis: ap.profile.axis,
+            gains: e.gains,
+            problem: &e.problem,
             input: loaded.model.input,
             applied: ap,
         }];
         let header = vec![format!(
             "attune {}: {} gains analysed in the {} loop on {}",
             env!("CARGO_PKG_VERSION"),
-            entries[0].label,
+            e.label,
             ap.profile.spec.autopilot.display(),
             model_path.display()
         )];
-        crate::emit::write(&targets, &axes, &header, None, args.output.force)?.finish(&mut status);
+        crate::emit::write(&cfg.targets, &axes, &header, None, cfg.out.force)?.finish(&mut status);
     }
-    if let Some(dir) = &args.plot.plot {
-        let designs: Vec<crate::plots::PlotDesign> = entries
+    if let Some(plot) = &cfg.plot {
+        let designs: Vec<PlotDesign> = cfg
+            .entries
             .iter()
-            .zip(&problems)
-            .map(|(e, p)| crate::plots::PlotDesign {
+            .map(|e| PlotDesign {
                 label: e.label.clone(),
-                plant: &p.plant,
-                law: p.law,
+                plant: &e.problem.plant,
+                law: e.problem.law,
                 gains: e.gains,
-                pade: p.pade,
+                pade: e.problem.pade,
             })
             .collect();
-        let files = crate::plots::write_plots(dir, &designs, &req, crate::plots::step_options(&args.plot)?)?;
-        eprintln!("wrote {} figures to {}", files.len(), dir.display());
+        plot.write(&designs, &cfg.req, "")?;
     }
     Ok(status)
 }

@@ -168,12 +168,22 @@ fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>
     Ok((l.u, l.y, l.r, Source { signals, includes, warnings, landed: l.landed }))
 }
 
-pub fn run(a: &IdentifyArgs) -> Result<Exit> {
+/// The files `--plot DIR` writes.
+const FIGURES: [&str; 2] = ["bode.svg", "validation.svg"];
+
+/// The validated `tune identify`: the options parsed and the log's kind known, before the log
+/// is read.
+pub struct Config<'a> {
+    a: &'a IdentifyArgs,
+    axis: attune::spec::Axis,
+    opts: IdentifyOptions,
+    is_ulog: bool,
+}
+
+/// Validates the arguments of `tune identify` (the log is only opened to read its magic bytes).
+pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
     let outputs: Vec<&Path> = [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().collect();
-    crate::io::refuse_clobber(&outputs, &[a.log.as_path()])?;
-    if let Some(d) = a.plot.as_deref().filter(|d| d.exists() && !d.is_dir()) {
-        return Err(bad_input(format!("--plot {}: exists and is not a directory", d.display())));
-    }
+    crate::io::check_outputs(&outputs, a.plot.as_deref().map(|d| (d, &FIGURES[..])), &[a.log.as_path()])?;
     let band = a.band.as_deref().map(parse_band).transpose()?;
     let order = parse_order(&a.order)?;
     let delay = parse_delay(&a.delay)?;
@@ -187,8 +197,6 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
             return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
         }
     }
-    let axis: attune::spec::Axis = a.axis.into();
-    let t0 = Instant::now();
     let mut head = [0u8; 4];
     {
         use std::io::Read;
@@ -204,6 +212,14 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     if is_ulog && a.columns.is_some() {
         return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
     }
+    let opts = IdentifyOptions { band, order, delay, ..IdentifyOptions::default() };
+    Ok(Config { a, axis: a.axis.into(), opts, is_ulog })
+}
+
+/// Reads the log, identifies the axis, writes the model, the FRD and the figures.
+pub fn run(c: Config) -> Result<Exit> {
+    let Config { a, axis, opts, is_ulog } = c;
+    let t0 = Instant::now();
     let (u, y, r, mut src) =
         if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
     let truncated = src.warnings.iter().find(|w| w.contains("does not end cleanly")).cloned();
@@ -260,7 +276,6 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
             num(1.0 / sig.dt, 3)
         ));
     }
-    let opts = IdentifyOptions { band, order, delay, ..IdentifyOptions::default() };
     let id = identify(&sig, &opts).map_err(|e| bad_input(format!("{}: {e}", a.log.display())))?;
     warnings.extend(id.warnings.iter().cloned());
     let seconds = t0.elapsed().as_secs_f64();
@@ -316,7 +331,7 @@ pub fn run(a: &IdentifyArgs) -> Result<Exit> {
     crate::io::emit(None, &out)?;
     if let Some(u) = &id.unsupported {
         eprintln!("error: {}: {}", a.log.display(), u.message());
-        for p in outputs.iter().copied().chain(a.plot.as_deref()) {
+        for p in [a.output.as_deref(), a.frd.as_deref(), a.plot.as_deref()].into_iter().flatten() {
             eprintln!("error: not writing {}: the data do not support a model (exit 3)", p.display());
         }
     }
@@ -468,11 +483,11 @@ fn write_plots(dir: &Path, id: &Identification, log: &Path, axis: attune::spec::
     std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
     let title = format!("{} axis from {}", axis.name(), log.display());
     let bode = attune::plot::render_svg(&attune::plot::ident::bode(id, &title)).map_err(|e| failure(e.to_string()))?;
-    write_atomic(&dir.join("bode.svg"), bode.as_bytes())?;
+    write_atomic(&dir.join(FIGURES[0]), bode.as_bytes())?;
     if !id.validation.is_empty() {
         let v = attune::plot::render_svg(&attune::plot::ident::validation(id, &format!("{title}: held-out segment")))
             .map_err(|e| failure(e.to_string()))?;
-        write_atomic(&dir.join("validation.svg"), v.as_bytes())?;
+        write_atomic(&dir.join(FIGURES[1]), v.as_bytes())?;
     }
     eprintln!(
         "wrote {} to {}",

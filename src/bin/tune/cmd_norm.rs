@@ -20,11 +20,25 @@ struct Row {
     unstable_pole: Option<[f64; 2]>,
 }
 
-pub fn run(args: &NormArgs) -> Result<Exit> {
+/// The validated `tune norm`. The files are read one by one in the run: a bad one is reported
+/// and the others are still computed.
+pub struct Config<'a> {
+    files: &'a [std::path::PathBuf],
+    format: Format,
+    opts: HinfOptions,
+}
+
+/// Validates the options of `tune norm`.
+pub fn config(args: &NormArgs) -> Result<Config<'_>> {
     let opts = HinfOptions::with_rel_tol(args.tol).map_err(|e| crate::exit::bad_input(format!("--tol: {e}")))?;
+    Ok(Config { files: &args.files, format: args.format, opts })
+}
+
+/// Computes the norm of each file and prints the table.
+pub fn run(c: Config) -> Result<Exit> {
     let mut rows = Vec::new();
     let mut status = Exit::Ok;
-    for path in &args.files {
+    for path in c.files {
         let model = match load_any_model(path) {
             Ok(m) => m,
             Err(e) => {
@@ -41,7 +55,7 @@ pub fn run(args: &NormArgs) -> Result<Exit> {
                 continue;
             }
         };
-        match hinf_norm(&sys, &opts) {
+        match hinf_norm(&sys, &c.opts) {
             Ok(r) => {
                 let pole = match r.stability {
                     Stability::Stable => None,
@@ -65,7 +79,7 @@ pub fn run(args: &NormArgs) -> Result<Exit> {
             }
         }
     }
-    let out = match args.format {
+    let out = match c.format {
         Format::Json => serde_json::to_string_pretty(&rows)? + "\n",
         Format::Text if rows.is_empty() => String::new(),
         Format::Text => text(&rows),

@@ -24,13 +24,35 @@ fn triple(flag: &str, s: &str) -> Result<[f64; 3]> {
     Ok([v[0], v[1], v[2]])
 }
 
-pub fn run(a: &SimulateArgs) -> Result<Exit> {
+/// The validated `tune simulate`: the three axes' models, the law with its gains, the scenario
+/// and the options, all read and checked before the run.
+pub struct Config {
+    models: [AxisModel; 3],
+    law: LawGains,
+    arch: Arch,
+    k_r: [f64; 3],
+    scenario: Scenario,
+    opts: SimOptions,
+    /// The autopilot loop simulated (its roll axis names the release).
+    autopilot: Option<crate::autopilot::Applied>,
+    output: Option<std::path::PathBuf>,
+    plot: Option<std::path::PathBuf>,
+    format: Format,
+    /// The scenario as named on the command line, and its axes (figure titles).
+    scenario_name: String,
+    axes: String,
+}
+
+/// Validates the arguments of `tune simulate` and reads its inputs (no simulation yet).
+pub fn config(a: &SimulateArgs) -> Result<Config> {
     {
         let mut inputs: Vec<&std::path::Path> =
             [&a.model, &a.roll, &a.pitch, &a.yaw].into_iter().flatten().map(|p| p.as_path()).collect();
         inputs.push(a.gains.as_path());
         inputs.extend(a.ap.params.as_deref());
-        crate::io::refuse_clobber(&a.output.as_deref().into_iter().collect::<Vec<_>>(), &inputs)?;
+        // The CSV and the figure: neither may replace an input, nor each other.
+        let outputs: Vec<&std::path::Path> = [a.output.as_deref(), a.plot.as_deref()].into_iter().flatten().collect();
+        crate::io::check_outputs(&outputs, None, &inputs)?;
     }
     // Every number is finite (a NaN amplitude ran to the end and printed "settled").
     for (name, v) in [
@@ -209,10 +231,29 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
     };
     let opts =
         SimOptions { dt, duration, filter_wn: a.filter_wn, filter_xi: a.filter_xi, saturation, inertia, autopilot };
+    Ok(Config {
+        models: axes_models,
+        law,
+        arch: file.arch,
+        k_r,
+        scenario,
+        opts,
+        autopilot: applied.into_iter().next().map(|(ap, _, _)| ap),
+        output: a.output.clone(),
+        plot: a.plot.clone(),
+        format: a.format,
+        scenario_name: a.scenario.clone(),
+        axes: a.axes.clone(),
+    })
+}
+
+/// Runs the validated simulation and writes the CSV, the figure and the summary.
+pub fn run(c: Config) -> Result<Exit> {
+    let (dt, duration) = (c.opts.dt, c.opts.duration);
     let t0 = Instant::now();
-    let r = simulate(&axes_models, law, &scenario, &opts).map_err(|e| bad_input(format!("{e}")))?;
+    let r = simulate(&c.models, c.law, &c.scenario, &c.opts).map_err(|e| bad_input(format!("{e}")))?;
     let seconds = t0.elapsed().as_secs_f64();
-    if let Some(path) = &a.output {
+    if let Some(path) = &c.output {
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record([
             "t_s",
@@ -248,21 +289,21 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
         let bytes = w.into_inner().map_err(|e| failure(e.to_string()))?;
         write_atomic(path, &bytes)?;
     }
-    if let Some(path) = &a.plot {
+    if let Some(path) = &c.plot {
         let title = format!(
             "{} law, scenario {} ({}), reference filter ω_n = {} rad/s, ξ = {}",
-            file.arch.name(),
-            a.scenario,
-            a.axes,
-            a.filter_wn,
-            a.filter_xi
+            c.arch.name(),
+            c.scenario_name,
+            c.axes,
+            c.opts.filter_wn,
+            c.opts.filter_xi
         );
         let svg = attune::plot::render_svg(&attune::plot::time::simulation(&r, &title))
             .map_err(|e| failure(e.to_string()))?;
         write_atomic(path, svg.as_bytes())?;
     }
     let names = ["roll", "pitch", "yaw"];
-    match a.format {
+    match c.format {
         Format::Json => {
             let axes: serde_json::Map<String, serde_json::Value> = names
                 .iter()
@@ -270,8 +311,8 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 .map(|(n, s)| (n.to_string(), serde_json::to_value(s).expect("serialisable")))
                 .collect();
             let v = serde_json::json!({
-                "arch": file.arch.name(),
-                "k_r": k_r,
+                "arch": c.arch.name(),
+                "k_r": c.k_r,
                 "axes": axes,
                 "final_error_deg": r.final_error_deg,
                 "settling_time_s": r.settling_time_s,
@@ -280,20 +321,20 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 "max_det_error": r.max_det_error,
                 "saturated_fraction": r.saturated_fraction,
                 "rate_limited_fraction": r.rate_limited_fraction,
-                "autopilot": applied.first().map(|(ap, _, _)| format!("{} {}", ap.profile.spec.autopilot.name(), ap.profile.spec.version)),
+                "autopilot": c.autopilot.as_ref().map(|ap| format!("{} {}", ap.profile.spec.autopilot.name(), ap.profile.spec.version)),
                 "samples": r.samples.len(),
                 "seconds": seconds,
             });
             crate::io::emit(None, &(serde_json::to_string_pretty(&v)? + "\n"))?;
         }
         Format::Text => {
-            let commanded_rotation = matches!(scenario, Scenario::Step { .. } | Scenario::Rotation { .. });
+            let commanded_rotation = matches!(c.scenario, Scenario::Step { .. } | Scenario::Rotation { .. });
             let mut s = format!(
                 "{} law, K_R = ({}, {}, {}), {} samples at {} s, {} s of simulated time in {:.0} ms\n",
-                file.arch.name(),
-                num(k_r[0], 5),
-                num(k_r[1], 5),
-                num(k_r[2], 5),
+                c.arch.name(),
+                num(c.k_r[0], 5),
+                num(c.k_r[1], 5),
+                num(c.k_r[2], 5),
                 r.samples.len(),
                 dt,
                 duration,
@@ -324,7 +365,7 @@ pub fn run(a: &SimulateArgs) -> Result<Exit> {
                 100.0 * r.saturated_fraction,
                 r.max_orthonormality_error
             );
-            if let Some((ap, _, _)) = applied.first() {
+            if let Some(ap) = &c.autopilot {
                 s += &format!(
                     "{} {} loop: rate setpoint limited {:.1}% of the time\n",
                     ap.profile.spec.autopilot.display(),

@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+/// The files `--plot DIR` writes.
+const FIGURES: [&str; 2] = ["drb.svg", "js.svg"];
+
 fn requirement_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
@@ -116,10 +119,27 @@ fn csv_line(row: &Row, header: bool) -> Result<Vec<u8>> {
     w.into_inner().map_err(|e| failure(e.to_string()))
 }
 
-pub fn run(a: &SweepArgs) -> Result<Exit> {
+/// The validated `tune sweep`: the cases, the plant and loop they are tuned on, and the results
+/// file (checked against its provenance when resuming), all before any case runs.
+pub struct Config {
+    cases: Vec<Case>,
+    shard: (usize, usize),
+    format: SweepFormat,
+    output: PathBuf,
+    prov: Provenance,
+    /// The results file exists and its provenance matches: append to it.
+    resume: bool,
+    plant: attune::tuning::AxisPlant,
+    opts: SweepOptions,
+    threads: usize,
+    plot: Option<PathBuf>,
+}
+
+/// Validates the arguments of `tune sweep`, reads its inputs and checks the results file.
+pub fn config(a: &SweepArgs) -> Result<Config> {
     let mut inputs = vec![a.model.as_path()];
     inputs.extend(a.lp.ap.params.as_deref());
-    crate::io::refuse_clobber(&[a.output.as_path()], &inputs)?;
+    crate::io::check_outputs(&[a.output.as_path()], a.plot.as_deref().map(|d| (d, &FIGURES[..])), &inputs)?;
     let archs: Vec<Arch> = a
         .arch
         .split(',')
@@ -171,6 +191,10 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
     if a.search.starts == 0 || !(1..=10).contains(&a.lp.pade) {
         return Err(bad_input("--starts must be >= 1 and --pade in 1..=10"));
     }
+    // Checked here, not per case (every row once read `error` for a bad N).
+    attune::arch::ControlLaw::new(Arch::Cascade)
+        .with_deriv_filter(a.lp.deriv_filter)
+        .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
         SweepFormat::Jsonl
     } else {
@@ -197,8 +221,9 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         }),
     };
     let prov_path = provenance_path(&a.output);
-    // The output file: fresh, or resumed.
-    let (done, mut file, write_header) = if a.output.exists() {
+    // The output file: fresh, or resumed (when it was produced by the same run).
+    let resume = a.output.exists();
+    if resume {
         if !a.resume {
             return Err(bad_input(format!(
                 "{}: exists; use --resume to continue it, or remove it",
@@ -246,32 +271,6 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
                 diff.join(", ")
             )));
         }
-        let mut f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&a.output)
-            .map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
-        lock(&f, &a.output)?;
-        let (done, _, len) = existing(&a.output, fmt)?;
-        // Cut an incomplete last line left by a killed run.
-        f.set_len(len).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
-        f.flush().ok();
-        (done, f, len == 0)
-    } else {
-        let f = std::fs::File::create_new(&a.output)
-            .map_err(|e| failure(format!("{}: cannot create: {e}", a.output.display())))?;
-        lock(&f, &a.output)?;
-        let text = serde_json::to_string_pretty(&prov).map_err(|e| failure(e.to_string()))? + "\n";
-        write_atomic(&prov_path, text.as_bytes())?;
-        (HashSet::new(), f, true)
-    };
-    let todo: Vec<&Case> = all.iter().filter(|c| c.index % shard_n == shard_i && !done.contains(&c.key)).collect();
-    let total = all.iter().filter(|c| c.index % shard_n == shard_i).count();
-    if write_header && fmt == SweepFormat::Csv {
-        // The header alone: serialise a dummy row with headers and keep the first line.
-        let text = String::from_utf8(csv_line(&Row::default(), true)?).expect("utf-8");
-        let header = text.lines().next().unwrap_or("").to_string() + "\n";
-        file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", a.output.display())))?;
-        file.sync_data().ok();
     }
     let mut tune = TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() };
     let (plant, deriv_filter, elements) = match applied.as_mut() {
@@ -290,6 +289,54 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         None => (loaded.plant.clone(), a.lp.deriv_filter, None),
     };
     let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter, elements };
+    let threads = a.threads.unwrap_or(0);
+    Ok(Config {
+        cases: all,
+        shard: (shard_i, shard_n),
+        format: fmt,
+        output: a.output.clone(),
+        prov,
+        resume,
+        plant,
+        opts,
+        threads,
+        plot: a.plot.clone(),
+    })
+}
+
+/// Runs the validated sweep: appends one row per case as it finishes.
+pub fn run(c: Config) -> Result<Exit> {
+    let Config { cases: all, shard: (shard_i, shard_n), format: fmt, output, prov, resume, plant, opts, threads, plot } =
+        c;
+    let prov_path = provenance_path(&output);
+    let (done, mut file, write_header) = if resume {
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&output)
+            .map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        lock(&f, &output)?;
+        let (done, _, len) = existing(&output, fmt)?;
+        // Cut an incomplete last line left by a killed run.
+        f.set_len(len).map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        f.flush().ok();
+        (done, f, len == 0)
+    } else {
+        let f = std::fs::File::create_new(&output)
+            .map_err(|e| failure(format!("{}: cannot create: {e}", output.display())))?;
+        lock(&f, &output)?;
+        let text = serde_json::to_string_pretty(&prov).map_err(|e| failure(e.to_string()))? + "\n";
+        write_atomic(&prov_path, text.as_bytes())?;
+        (HashSet::new(), f, true)
+    };
+    let todo: Vec<&Case> = all.iter().filter(|c| c.index % shard_n == shard_i && !done.contains(&c.key)).collect();
+    let total = all.iter().filter(|c| c.index % shard_n == shard_i).count();
+    if write_header && fmt == SweepFormat::Csv {
+        // The header alone: serialise a dummy row with headers and keep the first line.
+        let text = String::from_utf8(csv_line(&Row::default(), true)?).expect("utf-8");
+        let header = text.lines().next().unwrap_or("").to_string() + "\n";
+        file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        file.sync_data().ok();
+    }
     let stop = Arc::new(AtomicBool::new(false));
     {
         let s = stop.clone();
@@ -316,7 +363,6 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         None
     };
     let t0 = Instant::now();
-    let threads = a.threads.unwrap_or(0);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| failure(e.to_string()))?;
     let write_err: Mutex<Option<String>> = Mutex::new(None);
     pool.install(|| {
@@ -353,11 +399,11 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
     }
     writer.lock().expect("writer").sync_all().ok();
     if let Some(e) = write_err.lock().expect("lock").take() {
-        return Err(failure(format!("{}: {e}", a.output.display())));
+        return Err(failure(format!("{}: {e}", output.display())));
     }
     let n = finished.load(Ordering::SeqCst);
     let secs = t0.elapsed().as_secs_f64();
-    let (_, rows, _) = existing(&a.output, fmt)?;
+    let (_, rows, _) = existing(&output, fmt)?;
     let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
     eprintln!(
         "{n} cases in {:.1} s ({:.1} cases/s); {} of {} in {}: {} met, {} not met, {} infeasible, {} errors",
@@ -365,7 +411,7 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         n as f64 / secs.max(1e-9),
         rows.len(),
         total,
-        a.output.display(),
+        output.display(),
         count("met"),
         count("not-met"),
         count("infeasible"),
@@ -375,11 +421,12 @@ pub fn run(a: &SweepArgs) -> Result<Exit> {
         eprintln!("interrupted: {} of {} cases left; rerun with --resume to continue", todo.len() - n, todo.len());
         return Ok(Exit::Interrupted);
     }
-    if let Some(dir) = &a.plot {
+    if let Some(dir) = &plot {
         std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: {e}", dir.display())))?;
-        for (name, fig) in
-            [("drb.svg", attune::plot::sweep::achieved_drb(&rows)), ("js.svg", attune::plot::sweep::js_frontier(&rows))]
-        {
+        for (name, fig) in [
+            (FIGURES[0], attune::plot::sweep::achieved_drb(&rows)),
+            (FIGURES[1], attune::plot::sweep::js_frontier(&rows)),
+        ] {
             let svg = attune::plot::render_svg(&fig).map_err(|e| failure(e.to_string()))?;
             write_atomic(&dir.join(name), svg.as_bytes())?;
         }

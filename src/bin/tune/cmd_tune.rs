@@ -1,16 +1,18 @@
 //! `tune`: synthesis of one axis, or of three.
 
-use crate::cli::{ReportFormat, TuneArgs};
+use crate::cli::TuneArgs;
 use crate::emit::{self, ExportAxis};
 use crate::exit::{bad_input, lib_error, worst, Exit};
+use crate::output::Output;
+use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, Search};
-use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, report_format, Loaded};
+use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, Loaded};
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::{Axis, Requirement};
 use attune::tuning::{Problem, TuneOptions, TuneResult};
 use rayon::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// One axis to tune.
@@ -38,7 +40,7 @@ fn exit_of(res: &TuneResult) -> Exit {
     crate::exit::exit_of_outcome(res.outcome())
 }
 
-fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
+fn report<'a>(job: &'a Job, done: &'a Done, seed: u64) -> Report<'a> {
     let res = &done.res;
     let a = &res.analysis;
     let problem = done.problem.as_ref().unwrap_or(&job.problem);
@@ -67,7 +69,7 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
             evaluations: res.evaluations,
             termination: res.termination.name().to_string(),
             starts: res.starts.len(),
-            seed: Some(args.search.seed),
+            seed: Some(seed),
             best_start: res.best_start,
             feasible_starts: res.feasible_starts,
         },
@@ -80,29 +82,61 @@ fn report<'a>(job: &'a Job, done: &'a Done, args: &TuneArgs) -> Report<'a> {
     }
 }
 
-pub fn run(args: &TuneArgs) -> Result<Exit> {
+/// What `tune` and `tune --robust` share, validated before any work: the law, the report, the
+/// files to export, the figures and the autopilot options.
+pub struct Common {
+    pub arch: Arch,
+    pub out: Output,
+    pub targets: Vec<(emit::Format, PathBuf)>,
+    pub plot: Option<Plot>,
+    pub ap: Option<crate::autopilot::Config>,
+    pub seed: u64,
+}
+
+/// Validates what `tune` and `tune --robust` share.
+pub fn common(args: &TuneArgs) -> Result<Common> {
     let arch: Arch = args.problem.arch.ok_or_else(|| bad_input("--arch is required (cascade or pi)"))?.into();
     let emit_targets = emit::targets_unchecked(&args.export)?;
     {
-        let mut outputs: Vec<&std::path::Path> = emit_targets.iter().map(|(_, p)| p.as_path()).collect();
+        let mut outputs: Vec<&Path> = emit_targets.iter().map(|(_, p)| p.as_path()).collect();
         outputs.extend(args.output.output.as_deref());
-        let mut inputs: Vec<&std::path::Path> =
+        let mut inputs: Vec<&Path> =
             [&args.model, &args.roll, &args.pitch, &args.yaw].into_iter().flatten().map(|p| p.as_path()).collect();
-        let reqs: Vec<std::path::PathBuf> =
+        let reqs: Vec<PathBuf> =
             [args.problem.req.as_ref(), args.req_roll.as_ref(), args.req_pitch.as_ref(), args.req_yaw.as_ref()]
                 .into_iter()
                 .flatten()
-                .map(std::path::PathBuf::from)
+                .map(PathBuf::from)
                 .collect();
         inputs.extend(reqs.iter().map(|p| p.as_path()));
         inputs.extend(args.problem.lp.ap.params.as_deref());
-        crate::io::refuse_clobber(&outputs, &inputs)?;
+        crate::io::check_outputs(
+            &outputs,
+            args.plot.plot.as_deref().map(|d| (d, &crate::plots::FIGURES[..])),
+            &inputs,
+        )?;
     }
-    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
-    let emit_targets = emit::targets(&args.export, cfg.as_ref())?;
-    if args.robust {
-        return crate::robust::tune(args, arch, &emit_targets, cfg.as_ref());
+    let ap = crate::autopilot::config(&args.problem.lp.ap)?;
+    let targets = emit::targets(&args.export, ap.as_ref())?;
+    if args.search.starts == 0 {
+        return Err(bad_input("--starts must be at least 1"));
     }
+    let plot = crate::plots::config(&args.plot)?;
+    Ok(Common { arch, out: Output::new(&args.output), targets, plot, ap, seed: args.search.seed })
+}
+
+/// The validated `tune` (without --robust): every axis's problem, built and checked.
+pub struct Config {
+    common: Common,
+    jobs: Vec<Job>,
+    /// --roll/--pitch/--yaw rather than one MODEL.
+    multi: bool,
+}
+
+/// Validates the arguments of `tune` and reads its inputs (no tuning yet).
+pub fn config(args: &TuneArgs) -> Result<Config> {
+    let common = common(args)?;
+    let arch = common.arch;
     // The axes to tune: one MODEL, or --roll/--pitch/--yaw.
     let mut specs: Vec<(Option<Axis>, PathBuf, Option<&String>)> = Vec::new();
     if let Some(m) = &args.model {
@@ -120,9 +154,6 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
         }
     }
     let multi = args.model.is_none();
-    if args.search.starts == 0 {
-        return Err(bad_input("--starts must be at least 1"));
-    }
     let mut jobs = Vec::new();
     for (axis, path, req_axis) in specs {
         let req_arg = req_axis
@@ -150,7 +181,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
                 );
             }
         }
-        let mut applied = match &cfg {
+        let mut applied = match &common.ap {
             Some(c) => Some(c.apply(axis.or(loaded.model.axis), loaded.model.includes, &path, multi)?),
             None => None,
         };
@@ -175,9 +206,8 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             applied,
         });
     }
-    // Every option is validated before any work: --emit needs an exportable law and model, and
-    // each axis.
-    if !emit_targets.is_empty() {
+    // --emit needs an exportable law and model, and each axis.
+    if !common.targets.is_empty() {
         for j in &jobs {
             emit::exportable(arch, j.loaded.model.input)
                 .map_err(|e| bad_input(format!("--emit: {}: {e}", j.model_path.display())))?;
@@ -189,6 +219,13 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             )));
         }
     }
+    Ok(Config { common, jobs, multi })
+}
+
+/// Tunes the validated axes, writes the report, the exports and the figures.
+pub fn run(cfg: Config) -> Result<Exit> {
+    let Config { common, jobs, multi } = cfg;
+    let arch = common.arch;
     // Axes are independent: tune them in parallel (each result is the same as alone).
     let results: Vec<Result<Done>> = jobs
         .par_iter()
@@ -200,12 +237,12 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
         })
         .collect();
     let done: Vec<Done> = results.into_iter().collect::<Result<_>>()?;
-    let fmt = report_format(&args.output);
+    let fmt = common.out.format;
     let mut status = Exit::Ok;
     for d in &done {
         status = worst(status, exit_of(&d.res));
     }
-    let reports: Vec<Report> = jobs.iter().zip(&done).map(|(j, d)| report(j, d, args)).collect();
+    let reports: Vec<Report> = jobs.iter().zip(&done).map(|(j, d)| report(j, d, common.seed)).collect();
     // The law's K_R from the three K̃_R (inverse of eq 25).
     let mut k_r = None;
     if multi && jobs.len() == 3 {
@@ -239,34 +276,17 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
     // No file for a design that found no feasible stabilising gains, unless --force: then the
     // file says so.
     let unsafe_run = status == Exit::Infeasible;
-    let to_file = args.output.output.as_deref().filter(|p| *p != std::path::Path::new("-"));
-    if unsafe_run && !args.output.force {
-        if let Some(p) = to_file {
+    common.out.write(&text, unsafe_run.then_some("no feasible stabilising design was found"))?;
+    // The report went to a file: an unmet requirement is still said where the user looks.
+    if let (false, Some(p)) = (unsafe_run, common.out.file()) {
+        for (j, d) in jobs.iter().zip(&done).filter(|(_, d)| !d.res.analysis.met) {
             eprintln!(
-                "error: not writing {}: no feasible stabilising design (exit 3); the report follows on standard output (--force writes it, marked UNSAFE)",
+                "warning: {}: requirement NOT met (J_S = {}, J_R = {}); the report is in {}",
+                j.model_path.display(),
+                crate::fmt::num(d.res.analysis.js, 6),
+                crate::fmt::num(d.res.analysis.jr, 6),
                 p.display()
             );
-        }
-        print!("{text}");
-    } else if unsafe_run && to_file.is_some() && !matches!(fmt, ReportFormat::Json) {
-        let marked =
-            format!("# UNSAFE: no feasible stabilising design was found (exit 3); written because of --force\n{text}");
-        crate::io::emit(to_file, &marked)?;
-    } else {
-        crate::io::emit(args.output.output.as_deref(), &text)?;
-        // The report went to a file: an unmet requirement is still said where the user looks.
-        if let Some(p) = to_file {
-            for (j, d) in jobs.iter().zip(&done) {
-                if !unsafe_run && !d.res.analysis.met {
-                    eprintln!(
-                        "warning: {}: requirement NOT met (J_S = {}, J_R = {}); the report is in {}",
-                        j.model_path.display(),
-                        crate::fmt::num(d.res.analysis.js, 6),
-                        crate::fmt::num(d.res.analysis.jr, 6),
-                        p.display()
-                    );
-                }
-            }
         }
     }
     for r in &reports {
@@ -274,7 +294,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             eprintln!("warning: {}{w}", r.axis.map(|a| format!("{}: ", a.name())).unwrap_or_default());
         }
     }
-    if !emit_targets.is_empty() {
+    if !common.targets.is_empty() {
         let mut axes = Vec::new();
         for (j, d) in jobs.iter().zip(&done) {
             let ap = j.applied.as_ref().expect("--emit is validated to need --autopilot");
@@ -295,13 +315,13 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
             jobs.iter().map(|j| j.model_path.display().to_string()).collect::<Vec<_>>().join(", ")
         )];
         let design_unsafe = unsafe_run.then_some("no feasible stabilising design was found");
-        emit::write(&emit_targets, &axes, &header, design_unsafe, args.output.force)?.finish(&mut status);
+        emit::write(&common.targets, &axes, &header, design_unsafe, common.out.force)?.finish(&mut status);
     }
-    if let Some(dir) = &args.plot.plot {
-        let designs: Vec<crate::plots::PlotDesign> = jobs
+    if let Some(plot) = &common.plot {
+        let designs: Vec<PlotDesign> = jobs
             .iter()
             .zip(&done)
-            .map(|(j, d)| crate::plots::PlotDesign {
+            .map(|(j, d)| PlotDesign {
                 label: match j.axis {
                     Some(a) if multi => format!("{} {} {}", a.name(), arch.name(), j.req.name),
                     _ => format!("{} {}", arch.name(), j.req.name),
@@ -312,8 +332,7 @@ pub fn run(args: &TuneArgs) -> Result<Exit> {
                 pade: j.problem.pade,
             })
             .collect();
-        let files = crate::plots::write_plots(dir, &designs, &jobs[0].req, crate::plots::step_options(&args.plot)?)?;
-        eprintln!("wrote {} figures to {}", files.len(), dir.display());
+        plot.write(&designs, &jobs[0].req, "")?;
     }
     Ok(status)
 }

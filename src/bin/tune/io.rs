@@ -93,44 +93,62 @@ pub fn emit(path: Option<&Path>, contents: &str) -> Result<()> {
     }
 }
 
-/// Refuses an output path that names one of the inputs (the same file, through any path or
-/// symlink): `-o model.toml` would replace the model with a report.
-pub fn refuse_clobber(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
-    // Two outputs on one file: the second would replace the first.
+/// Checks every output of a run before any work: `files` (-o, --emit, --frd, ...) and the
+/// figures `names` that `--plot DIR` writes into `plot.0`. Refused (bad input): an output that
+/// names an input (the same file through any path or symlink: `-o model.toml` would replace the
+/// model with a report), two outputs on one file (a report replaced by a figure), an output
+/// whose directory does not exist or that is itself a directory, and a `--plot DIR` that cannot
+/// be created. Without this, each was found only when writing, after the work and after the
+/// outputs written before it.
+pub fn check_outputs(files: &[&Path], plot: Option<(&Path, &[&str])>, inputs: &[&Path]) -> Result<()> {
+    let mut outputs: Vec<PathBuf> = Vec::new();
+    for f in files.iter().filter(|f| **f != Path::new("-")) {
+        let parent = f.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(bad_input(format!("{}: the directory {} does not exist", f.display(), parent.display())));
+        }
+        if f.is_dir() {
+            return Err(bad_input(format!("{}: is a directory; give a file name", f.display())));
+        }
+        outputs.push(f.to_path_buf());
+    }
+    if let Some((dir, names)) = plot {
+        // The nearest existing ancestor must be a directory, or the figures cannot be written.
+        if let Some(a) = dir.ancestors().filter(|a| !a.as_os_str().is_empty()).find(|a| a.exists()) {
+            if !a.is_dir() {
+                let what = if a == dir {
+                    "exists and is not a directory".to_string()
+                } else {
+                    format!("{} is not a directory", a.display())
+                };
+                return Err(bad_input(format!("--plot {}: {what}", dir.display())));
+            }
+        }
+        for n in names {
+            let f = dir.join(n);
+            if f.is_dir() {
+                return Err(bad_input(format!("--plot {}: {} is a directory", dir.display(), f.display())));
+            }
+            outputs.push(f);
+        }
+    }
+    // Where a path will be written: its directory resolved, so that two spellings compare equal.
     let abs = |p: &Path| {
         let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::canonicalize(parent).ok().map(|d| d.join(p.file_name().unwrap_or_default()))
     };
     for (i, a) in outputs.iter().enumerate() {
-        if *a == Path::new("-") {
-            continue;
-        }
-        // Every output's directory must exist, so that no output is written before another fails.
-        let parent = a.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !parent.is_dir() {
-            return Err(crate::exit::bad_input(format!(
-                "{}: the directory {} does not exist",
-                a.display(),
-                parent.display()
-            )));
-        }
-        for b in &outputs[..i] {
-            if *b != Path::new("-") && abs(a).is_some() && abs(a) == abs(b) {
-                return Err(crate::exit::bad_input(format!(
-                    "{}: named for two outputs of this run; give each output its own file",
-                    a.display()
-                )));
-            }
+        let Some(aa) = abs(a) else { continue };
+        if let Some(b) = outputs[..i].iter().find(|b| abs(b).as_ref() == Some(&aa)) {
+            let what = if a == b { a.display().to_string() } else { format!("{} and {}", b.display(), a.display()) };
+            return Err(bad_input(format!("{what}: named for two outputs of this run; give each output its own file")));
         }
     }
-    for out in outputs {
-        if *out == Path::new("-") {
-            continue;
-        }
+    for out in &outputs {
         let Ok(o) = std::fs::canonicalize(out) else { continue };
         for inp in inputs {
             if std::fs::canonicalize(inp).is_ok_and(|i| i == o) {
-                return Err(crate::exit::bad_input(format!(
+                return Err(bad_input(format!(
                     "{}: is an input of this run ({}); refusing to overwrite it: choose another output file",
                     out.display(),
                     inp.display()

@@ -25,6 +25,7 @@ mod exit;
 mod fmt;
 mod io;
 mod models;
+mod output;
 mod plots;
 mod report;
 mod robust;
@@ -38,12 +39,13 @@ use std::process::ExitCode;
 fn run() -> anyhow::Result<Exit> {
     let cli = cli::Cli::parse();
     match &cli.command {
-        Some(cli::Command::Norm(a)) => cmd_norm::run(a),
-        Some(cli::Command::Analyze(a)) => cmd_analyze::run(a),
-        Some(cli::Command::Simulate(a)) => cmd_simulate::run(a),
-        Some(cli::Command::Sweep(a)) => cmd_sweep::run(a),
-        Some(cli::Command::Identify(a)) => cmd_identify::run(a),
-        None => cmd_tune::run(&cli.tune),
+        Some(cli::Command::Norm(a)) => cmd_norm::run(cmd_norm::config(a)?),
+        Some(cli::Command::Analyze(a)) => cmd_analyze::run(cmd_analyze::config(a)?),
+        Some(cli::Command::Simulate(a)) => cmd_simulate::run(cmd_simulate::config(a)?),
+        Some(cli::Command::Sweep(a)) => cmd_sweep::run(cmd_sweep::config(a)?),
+        Some(cli::Command::Identify(a)) => cmd_identify::run(cmd_identify::config(a)?),
+        None if cli.tune.robust => robust::run(robust::config(&cli.tune)?),
+        None => cmd_tune::run(cmd_tune::config(&cli.tune)?),
     }
 }
 

@@ -19,8 +19,16 @@ pub struct StepOptions {
     pub t_end: f64,
 }
 
-/// Validates the step-figure options.
-pub fn step_options(a: &crate::cli::PlotArgs) -> Result<StepOptions> {
+/// The validated `--plot` options: the directory and the step figure's filter.
+#[derive(Clone, Debug)]
+pub struct Plot {
+    pub dir: PathBuf,
+    pub step: StepOptions,
+}
+
+/// Validates `--plot` and the step-figure options (before any work: they were once checked
+/// only after the tuning, whose report was then printed before the error).
+pub fn config(a: &crate::cli::PlotArgs) -> Result<Option<Plot>> {
     if !(a.filter_wn > 0.0 && a.filter_wn.is_finite()) {
         return Err(bad_input(format!("--filter-wn: {} rad/s must be > 0", a.filter_wn)));
     }
@@ -30,7 +38,20 @@ pub fn step_options(a: &crate::cli::PlotArgs) -> Result<StepOptions> {
     if !(a.step_time > 0.0 && a.step_time <= 1000.0) {
         return Err(bad_input(format!("--step-time: {} s must be in (0, 1000]", a.step_time)));
     }
-    Ok(StepOptions { omega_n: a.filter_wn, xi: a.filter_xi, t_end: a.step_time })
+    let Some(dir) = &a.plot else { return Ok(None) };
+    Ok(Some(Plot { dir: dir.clone(), step: StepOptions { omega_n: a.filter_wn, xi: a.filter_xi, t_end: a.step_time } }))
+}
+
+/// The files `--plot DIR` writes (step.svg only for a model, not for measured data).
+pub const FIGURES: [&str; 5] = ["sensitivity.svg", "complementary.svg", "control.svg", "loop.svg", "step.svg"];
+
+impl Plot {
+    /// Writes the figures of `designs` and says so on standard error (`what` qualifies them).
+    pub fn write(&self, designs: &[PlotDesign], req: &Requirement, what: &str) -> Result<()> {
+        let files = write_plots(&self.dir, designs, req, self.step)?;
+        eprintln!("wrote {} figures to {}{what}", files.len(), self.dir.display());
+        Ok(())
+    }
 }
 
 /// One design to draw.
@@ -52,7 +73,7 @@ struct Computed {
 
 /// Writes sensitivity, complementary, control, step and loop figures into `dir`; returns the
 /// files written.
-pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: StepOptions) -> Result<Vec<PathBuf>> {
+fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: StepOptions) -> Result<Vec<PathBuf>> {
     if designs.is_empty() {
         return Err(bad_input("--plot: nothing to draw"));
     }
@@ -87,10 +108,10 @@ pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: 
         .map(|c| frequency::Design { label: c.label.clone(), curves: &c.curves, metrics: &c.metrics })
         .collect();
     let mut figures = vec![
-        ("sensitivity.svg", frequency::sensitivity(&fd, Some(&req.ws))),
-        ("complementary.svg", frequency::complementary(&fd)),
-        ("control.svg", frequency::control(&fd, Some(&req.wr))),
-        ("loop.svg", frequency::loop_gain(&fd)),
+        (FIGURES[0], frequency::sensitivity(&fd, Some(&req.ws))),
+        (FIGURES[1], frequency::complementary(&fd)),
+        (FIGURES[2], frequency::control(&fd, Some(&req.wr))),
+        (FIGURES[3], frequency::loop_gain(&fd)),
     ];
     let steps: Vec<(String, &StepResponse)> =
         computed.iter().filter_map(|c| c.step.as_ref().map(|s| (c.label.clone(), s))).collect();
@@ -98,11 +119,11 @@ pub fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: 
         eprintln!("note: step.svg leaves out measured-data designs (a frequency response has no time response)");
     }
     if !steps.is_empty() {
-        figures.push(("step.svg", time::step(&steps)));
+        figures.push((FIGURES[4], time::step(&steps)));
     }
     let mut written = Vec::new();
     for (name, mut fig) in figures {
-        if name == "step.svg" {
+        if name == FIGURES[4] {
             fig.title = format!("Response to a step filtered by F_θ (ω_n = {} rad/s, ξ = {})", step.omega_n, step.xi);
         }
         let svg = render_svg(&fig).map_err(|e| failure(format!("{name}: {e}")))?;

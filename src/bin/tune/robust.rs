@@ -1,15 +1,15 @@
 //! `tune --robust` and `tune analyze --robust`: the family of a model file's `[uncertainty]`.
 
-use crate::autopilot::{Applied, Config};
-use crate::cli::{AnalyzeArgs, TuneArgs};
+use crate::autopilot::Applied;
+use crate::cli::TuneArgs;
 use crate::exit::{bad_input, exit_of_outcome, lib_error, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
 use crate::setup::{
-    build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, report_format, Loaded,
+    build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, Loaded,
 };
 use anyhow::Result;
-use attune::arch::{Arch, Gains};
+use attune::arch::Gains;
 use attune::spec::{Requirement, Uncertainty};
 use attune::tuning::robust::{
     dense_check, member_reports, robust_outcome, tune_robust, worst_of, DenseCheck, Family, MemberReport,
@@ -17,7 +17,7 @@ use attune::tuning::robust::{
 use attune::tuning::Outcome;
 use attune::tuning::{analyze, AxisPlant, Problem, TuneOptions};
 use serde_json::json;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// A model file's family, loaded.
@@ -191,19 +191,28 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     Extra { text, json_key: "robust", json, toml }
 }
 
-/// `tune --robust`: one gain set for the family.
-pub fn tune(
-    args: &TuneArgs,
-    arch: Arch,
-    targets: &[(crate::emit::Format, std::path::PathBuf)],
-    cfg: Option<&Config>,
-) -> Result<Exit> {
-    let path = args.model.as_ref().ok_or_else(|| {
+/// The validated `tune --robust`: the family, its requirement and the search.
+pub struct Config {
+    common: crate::cmd_tune::Common,
+    path: PathBuf,
+    lf: LoadedFamily,
+    req: Requirement,
+    axis: Option<attune::spec::Axis>,
+    applied: Option<Applied>,
+    problem: Problem,
+    opts: TuneOptions,
+}
+
+/// Validates `tune --robust` and reads the family (no tuning yet).
+pub fn config(args: &TuneArgs) -> Result<Config> {
+    let common = crate::cmd_tune::common(args)?;
+    let arch = common.arch;
+    let path = args.model.clone().ok_or_else(|| {
         bad_input(
             "--robust tunes one axis: give MODEL (with an [uncertainty] table); tune each axis of a vehicle in turn",
         )
     })?;
-    let lf = load_family(path)?;
+    let lf = load_family(&path)?;
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
     if req.disk_alpha_min.is_some() {
@@ -213,11 +222,11 @@ pub fn tune(
         )));
     }
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
-    let mut applied = match cfg {
-        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, path, false)?),
+    let mut applied = match &common.ap {
+        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, &path, false)?),
         None => None,
     };
-    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, path, applied.as_ref())?;
+    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
     let fixed = parse_fix(arch, &args.fix, axis)?;
     let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
     if let Some(ap) = applied.as_mut() {
@@ -226,11 +235,8 @@ pub fn tune(
     }
     let opts =
         TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
-    if args.search.starts == 0 {
-        return Err(bad_input("--starts must be at least 1"));
-    }
     // Everything an export needs is checked before the work.
-    if !targets.is_empty() {
+    if !common.targets.is_empty() {
         if axis.is_none() {
             return Err(bad_input(format!(
                 "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
@@ -240,6 +246,13 @@ pub fn tune(
         crate::emit::exportable(arch, lf.nominal.model.input)
             .map_err(|e| bad_input(format!("--emit: {}: {e}", path.display())))?;
     }
+    Ok(Config { common, path, lf, req, axis, applied, problem, opts })
+}
+
+/// `tune --robust`: one gain set for the family.
+pub fn run(cfg: Config) -> Result<Exit> {
+    let Config { common, path, lf, req, axis, applied, problem, opts } = cfg;
+    let path = path.as_path();
     let fam = family(&lf, &problem, applied.as_ref());
     let t0 = Instant::now();
     let res = tune_robust(&fam, &opts).map_err(|e| lib_error(path.display(), e))?;
@@ -264,8 +277,8 @@ pub fn tune(
             iterations: res.iterations,
             evaluations: res.evaluations,
             termination: res.termination.name().to_string(),
-            starts: args.search.starts,
-            seed: Some(args.search.seed),
+            starts: opts.starts,
+            seed: Some(common.seed),
             best_start: Some(res.best_start),
             feasible_starts: res.feasible_starts,
         },
@@ -280,30 +293,13 @@ pub fn tune(
     // stability (as `tune analyze --robust` decides).
     let outcome = res.outcome();
     let feasible = res.feasible && matches!(outcome, Outcome::Met | Outcome::NotMet);
-    let fmt = report_format(&args.output);
-    let text = report.render(fmt);
-    let to_file = args.output.output.as_deref().filter(|p| *p != Path::new("-"));
-    if !feasible && !args.output.force {
-        if let Some(p) = to_file {
-            eprintln!(
-                "error: not writing {}: some member is unstable or has J_R > 1 (exit 3); the report follows on standard output (--force writes it, marked UNSAFE)",
-                p.display()
-            );
-        }
-        print!("{text}");
-    } else if !feasible && to_file.is_some() && !matches!(fmt, crate::cli::ReportFormat::Json) {
-        crate::io::emit(
-            to_file,
-            &format!("# UNSAFE: some member is unstable or has J_R > 1 (exit 3); written because of --force\n{text}"),
-        )?;
-    } else {
-        crate::io::emit(args.output.output.as_deref(), &text)?;
-    }
+    let why = (!feasible).then_some("some member is unstable or has J_R > 1");
+    common.out.write(&report.render(common.out.format), why)?;
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
     let mut status = if feasible { exit_of_outcome(outcome) } else { Exit::Infeasible };
-    if let (false, Some(ap)) = (targets.is_empty(), &applied) {
+    if let (false, Some(ap)) = (common.targets.is_empty(), &applied) {
         let axes = [crate::emit::ExportAxis {
             axis: ap.profile.axis,
             gains: res.gains,
@@ -314,30 +310,29 @@ pub fn tune(
         let header = vec![format!(
             "attune {}: {} law tuned in the {} loop, robust over {} members, requirement {}; model {}",
             env!("CARGO_PKG_VERSION"),
-            arch.name(),
+            common.arch.name(),
             ap.profile.spec.autopilot.display(),
             res.members.len(),
             req.name,
             path.display()
         )];
         let why = (!feasible).then_some("some member of the family is unstable or has J_R > 1");
-        crate::emit::write(targets, &axes, &header, why, args.output.force)?.finish(&mut status);
+        crate::emit::write(&common.targets, &axes, &header, why, common.out.force)?.finish(&mut status);
     }
-    if let Some(dir) = &args.plot.plot {
-        plot_members(dir, &lf, &problem, &res.gains, &res.members, &req, args, applied.as_ref())?;
+    if let Some(plot) = &common.plot {
+        plot_members(plot, &lf, &problem, &res.gains, &res.members, &req, applied.as_ref())?;
     }
     Ok(status)
 }
 
 /// Figures of the nominal member and of the members that set the worst cases.
 fn plot_members(
-    dir: &Path,
+    plot: &crate::plots::Plot,
     lf: &LoadedFamily,
     problem: &Problem,
     gains: &Gains,
     members: &[MemberReport],
     req: &Requirement,
-    args: &TuneArgs,
     ap: Option<&Applied>,
 ) -> Result<()> {
     let fam = family(lf, problem, ap);
@@ -366,59 +361,41 @@ fn plot_members(
             pade: problem.pade,
         })
         .collect();
-    let files = crate::plots::write_plots(dir, &designs, req, crate::plots::step_options(&args.plot)?)?;
-    eprintln!("wrote {} figures to {} (nominal and worst-case members)", files.len(), dir.display());
-    Ok(())
+    plot.write(&designs, req, " (nominal and worst-case members)")
 }
 
 /// `tune analyze --robust`: the family's figures for each gain set.
-pub fn analyze_gains(
-    args: &AnalyzeArgs,
-    model_path: &Path,
-    entries: &[(String, Gains, Option<f64>)],
-    applied: Option<&Applied>,
-) -> Result<Exit> {
-    let lf = load_family(model_path)?;
-    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
-    let req = load_requirement(req_arg)?;
-    let fmt = report_format(&args.output);
-    if entries.len() > 1 && fmt == crate::cli::ReportFormat::Toml {
-        return Err(bad_input("--format toml writes one gains file; use text or json with --compare"));
-    }
-    let model_str = model_path.display().to_string();
+pub fn analyze_gains(cfg: &crate::cmd_analyze::Config, lf: &LoadedFamily) -> Result<Exit> {
+    let model_str = cfg.model_path.display().to_string();
     let mut status = Exit::Ok;
-    let mut set = ReportSet::new(entries.len() > 1, fmt);
-    for (label, gains, filter) in entries {
-        let mut pargs = args.problem.clone();
-        if pargs.lp.deriv_filter.is_none() && applied.is_none() {
-            pargs.lp.deriv_filter = *filter;
-        }
-        let problem = build_problem(&lf.nominal.plant, gains.arch, &pargs, &req, model_path, applied)?;
+    let mut set = ReportSet::new(cfg.entries.len() > 1, cfg.out.format);
+    let applied = cfg.applied.as_ref();
+    for e in &cfg.entries {
         let t0 = Instant::now();
-        let a = analyze(&problem, gains).map_err(|e| bad_input(format!("{e}")))?;
-        let fam = family(&lf, &problem, applied);
-        let members = member_reports(&fam, &fam.synthesis_members(), gains).map_err(|e| bad_input(format!("{e}")))?;
-        let (check, _, _) = dense_check(&fam, gains).map_err(|e| bad_input(format!("{e}")))?;
+        let lib = |err| lib_error(cfg.model_path.display(), err);
+        let a = analyze(&e.problem, &e.gains).map_err(lib)?;
+        let fam = family(lf, &e.problem, applied);
+        let members = member_reports(&fam, &fam.synthesis_members(), &e.gains).map_err(lib)?;
+        let (check, _, _) = dense_check(&fam, &e.gains).map_err(lib)?;
         let seconds = t0.elapsed().as_secs_f64();
         status = worst(status, exit_of_outcome(robust_outcome(&members, &check)));
         let report = Report {
             model: &model_str,
             model_name: lf.nominal.model.name.as_deref(),
             axis: lf.nominal.model.axis,
-            requirement: &req,
-            problem: &problem,
+            requirement: &cfg.req,
+            problem: &e.problem,
             analysis: &a,
             search: Search::analysis(members.len() + check.members),
             seconds,
-            warnings: Report::delay_warnings(&problem, &a),
+            warnings: Report::delay_warnings(&e.problem, &a),
             notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
             measured: lf.nominal.frd.as_ref().map(|f| f.json()),
-            extra: Some(extra(&lf, &members, &check, 0, &[])),
+            extra: Some(extra(lf, &members, &check, 0, &[])),
             autopilot: applied.map(|a| a.section()),
         };
-        set.push(label, &report);
+        set.push(&e.label, &report);
     }
-    let out = set.render()?;
-    crate::io::emit(args.output.output.as_deref(), &out)?;
+    cfg.out.write(&set.render()?, None)?;
     Ok(status)
 }

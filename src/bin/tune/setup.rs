@@ -1,6 +1,6 @@
 //! Turning arguments and files into library objects.
 
-use crate::cli::{OutputArgs, ProblemArgs, ReportFormat};
+use crate::cli::ProblemArgs;
 use crate::exit::bad_input;
 use crate::io::read_text;
 use crate::models::load_model;
@@ -169,18 +169,6 @@ pub fn build_problem(
     Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
         .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))
-}
-
-/// The requested output format: explicit, else from -o's extension, else text.
-pub fn report_format(out: &OutputArgs) -> ReportFormat {
-    if let Some(f) = out.format {
-        return f;
-    }
-    match out.output.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
-        Some("toml") => ReportFormat::Toml,
-        Some("json") => ReportFormat::Json,
-        _ => ReportFormat::Text,
-    }
 }
 
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.
