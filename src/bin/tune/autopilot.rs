@@ -1,8 +1,9 @@
 //! `--autopilot`, `--params`, `--set`: validated once into a config, then applied per axis.
 
 use crate::cli::AutopilotArgs;
-use crate::exit::bad_input;
+use crate::exit::{bad, bad_input};
 use crate::io::read_text;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::autopilot::{Included, LoopModel, ParamFile, Profile, ProfileSpec, Role};
 use attune::spec::Axis;
@@ -19,11 +20,11 @@ pub struct Config {
 /// Validates `--autopilot`, reads `--params`, parses `--set` (before any work).
 pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
     let Some(name) = &lp.autopilot else { return Ok(None) };
-    let spec = ProfileSpec::parse(name).map_err(|e| bad_input(format!("--autopilot: {e}")))?;
+    let spec = ProfileSpec::parse(name).with_context(|| bad("--autopilot"))?;
     let params = match &lp.params {
         Some(p) => {
             let text = read_text(p)?;
-            let f = ParamFile::parse(&text).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            let f = ParamFile::parse(&text).with_context(|| bad(p.display()))?;
             for w in &f.warnings {
                 eprintln!("warning: {}: {w}", p.display());
             }

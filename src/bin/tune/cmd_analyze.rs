@@ -2,13 +2,14 @@
 
 use crate::autopilot::Applied;
 use crate::cli::AnalyzeArgs;
-use crate::exit::{bad_input, lib_error, worst, Exit};
+use crate::exit::{bad, bad_input, worst, Exit};
 use crate::io::read_text;
 use crate::output::Output;
 use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, ReportSet, Search};
 use crate::robust::{load_family, LoadedFamily};
 use crate::setup::{build_problem, load_plant, load_requirement, Loaded};
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::gains::parse_inline;
@@ -27,7 +28,7 @@ pub fn load_gains(
     let path = Path::new(arg);
     if path.exists() || arg.ends_with(".toml") {
         let text = read_text(path)?;
-        let file = GainsFile::parse(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+        let file = GainsFile::parse(&text).with_context(|| bad(path.display()))?;
         if let Some(a) = arch {
             if a != file.arch {
                 return Err(bad_input(format!(
@@ -38,11 +39,11 @@ pub fn load_gains(
                 )));
             }
         }
-        let g = file.for_axis(axis).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+        let g = file.for_axis(axis).with_context(|| bad(path.display()))?;
         return Ok((g, file.deriv_filter, file.autopilot));
     }
     let arch = arch.ok_or_else(|| bad_input("--arch is required with inline --gains"))?;
-    let g = parse_inline(arch, arg).map_err(|e| bad_input(format!("--gains: {e}")))?;
+    let g = parse_inline(arch, arg).with_context(|| bad("--gains"))?;
     Ok((g, None, None))
 }
 
@@ -133,9 +134,10 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
             return Err(bad_input("--gains is required (or --params with --autopilot for the vehicle's own gains)"));
         };
         let (_, file) = c.params.as_ref().ok_or_else(|| bad_input("--gains is required (or --params FILE)"))?;
-        let scale = crate::emit::torque_scale(loaded.model.input).map_err(|e| bad_input(format!("--params: {e}")))?;
-        let (gains, missing) =
-            ap.profile.vehicle_gains(file, scale).map_err(|e| bad_input(format!("--params: {e}")))?;
+        let scale = crate::emit::torque_scale(loaded.model.input)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| bad("--params"))?;
+        let (gains, missing) = ap.profile.vehicle_gains(file, scale).with_context(|| bad("--params"))?;
         if !missing.is_empty() {
             eprintln!("warning: --params: the file lacks {}; the release defaults are used", missing.join(", "));
         }
@@ -219,7 +221,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let mut status = Exit::Ok;
     for e in &cfg.entries {
         let t0 = Instant::now();
-        let a = analyze(&e.problem, &e.gains).map_err(|err| lib_error(model_path.display(), err))?;
+        let a = analyze(&e.problem, &e.gains).with_context(|| model_path.display().to_string())?;
         // The worst status of all designs.
         status = worst(status, crate::exit::exit_of_outcome(a.outcome()));
         analyses.push((a, t0.elapsed().as_secs_f64()));

@@ -1,9 +1,10 @@
 //! `tune identify`: a flight log in, a model file out.
 
 use crate::cli::{Format, IdentifyArgs};
-use crate::exit::{bad_input, failure, Exit};
+use crate::exit::{bad, bad_input, failed, Exit};
 use crate::fmt::num;
 use crate::io::{read_text, write_atomic};
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::ident::{identify, uniform, DelaySpec, Identification, IdentifyOptions, Order, Series};
 use serde_json::json;
@@ -85,8 +86,7 @@ fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Optio
     }
     let text = read_text(path)?;
     let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> =
-        rdr.headers().map_err(|e| bad_input(format!("{}: {e}", path.display())))?.iter().map(String::from).collect();
+    let header: Vec<String> = rdr.headers().with_context(|| bad(path.display()))?.iter().map(String::from).collect();
     let col = |name: &str| header.iter().position(|h| h == name);
     let idx: Vec<Option<usize>> = names.iter().map(|n| col(&n.1)).collect();
     for (k, (key, name)) in names.iter().enumerate().take(3) {
@@ -103,7 +103,7 @@ fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Optio
     }
     let mut cols: [Vec<f64>; 4] = Default::default();
     for (line, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+        let rec = rec.with_context(|| bad(path.display()))?;
         for k in 0..4 {
             if let Some(i) = idx[k] {
                 let f = rec.get(i).unwrap_or("");
@@ -200,9 +200,8 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
     let mut head = [0u8; 4];
     {
         use std::io::Read;
-        let mut f =
-            std::fs::File::open(&a.log).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
-        let n = f.read(&mut head).map_err(|e| bad_input(format!("{}: cannot read: {e}", a.log.display())))?;
+        let mut f = std::fs::File::open(&a.log).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
+        let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
         head[n..].fill(0);
     }
     let is_ulog = &head == b"ULog";
@@ -276,7 +275,7 @@ pub fn run(c: Config) -> Result<Exit> {
             num(1.0 / sig.dt, 3)
         ));
     }
-    let id = identify(&sig, &opts).map_err(|e| bad_input(format!("{}: {e}", a.log.display())))?;
+    let id = identify(&sig, &opts).with_context(|| bad(a.log.display()))?;
     warnings.extend(id.warnings.iter().cloned());
     let seconds = t0.elapsed().as_secs_f64();
     let verdict = match (&id.unsupported, &id.model) {
@@ -480,13 +479,12 @@ fn frd_csv(id: &Identification) -> String {
 }
 
 fn write_plots(dir: &Path, id: &Identification, log: &Path, axis: attune::spec::Axis) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
     let title = format!("{} axis from {}", axis.name(), log.display());
-    let bode = attune::plot::render_svg(&attune::plot::ident::bode(id, &title)).map_err(|e| failure(e.to_string()))?;
+    let bode = attune::plot::render_svg(&attune::plot::ident::bode(id, &title))?;
     write_atomic(&dir.join(FIGURES[0]), bode.as_bytes())?;
     if !id.validation.is_empty() {
-        let v = attune::plot::render_svg(&attune::plot::ident::validation(id, &format!("{title}: held-out segment")))
-            .map_err(|e| failure(e.to_string()))?;
+        let v = attune::plot::render_svg(&attune::plot::ident::validation(id, &format!("{title}: held-out segment")))?;
         write_atomic(&dir.join(FIGURES[1]), v.as_bytes())?;
     }
     eprintln!(

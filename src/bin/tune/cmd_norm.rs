@@ -1,9 +1,10 @@
 //! `tune norm`: the H∞ norm of LTI models.
 
 use crate::cli::{Format, NormArgs};
-use crate::exit::Exit;
+use crate::exit::{bad, Exit};
 use crate::fmt::num;
 use crate::models::load_any_model;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::norm::{hinf_norm, HinfOptions, Stability};
 use serde::Serialize;
@@ -30,7 +31,7 @@ pub struct Config<'a> {
 
 /// Validates the options of `tune norm`.
 pub fn config(args: &NormArgs) -> Result<Config<'_>> {
-    let opts = HinfOptions::with_rel_tol(args.tol).map_err(|e| crate::exit::bad_input(format!("--tol: {e}")))?;
+    let opts = HinfOptions::with_rel_tol(args.tol).with_context(|| bad("--tol"))?;
     Ok(Config { files: &args.files, format: args.format, opts })
 }
 

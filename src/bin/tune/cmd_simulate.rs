@@ -1,10 +1,11 @@
 //! `tune simulate`: the nonlinear geometric laws on SO(3).
 
 use crate::cli::{Format, SimulateArgs};
-use crate::exit::{bad_input, failure, Exit};
+use crate::exit::{bad, bad_input, Exit};
 use crate::fmt::num;
 use crate::io::{read_text, write_atomic};
 use crate::models::load_model;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::sim::scenario::{build, parse_scenario, Options, Scenario};
@@ -91,9 +92,9 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             .lti()
             .map_err(|e| bad_input(format!("{}: {e} (the simulation integrates the model in time)", p.display())))?
             .to_tf()
-            .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
-        let rate = attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec())
-            .map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            .with_context(|| bad(p.display()))?;
+        let rate =
+            attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec()).with_context(|| bad(p.display()))?;
         let mut delay = g.delay();
         if let Some((ap, _, inc)) = applied.last() {
             // The simulated controller holds its output for a whole sample, as the autopilot
@@ -112,7 +113,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
     let axes_models: [AxisModel; 3] = [models[0].clone(), models[1].clone(), models[2].clone()];
     // Gains per axis.
     let text = read_text(&a.gains)?;
-    let file = GainsFile::parse(&text).map_err(|e| bad_input(format!("{}: {e}", a.gains.display())))?;
+    let file = GainsFile::parse(&text).with_context(|| bad(a.gains.display()))?;
     if let Some(arch) = a.arch {
         let arch: Arch = arch.into();
         if arch != file.arch {
@@ -137,10 +138,10 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
     }
     let per: Vec<attune::arch::Gains> = Axis::ALL
         .iter()
-        .map(|ax| file.for_axis(Some(*ax)).map_err(|e| bad_input(format!("{}: {e}", a.gains.display()))))
+        .map(|ax| file.for_axis(Some(*ax)).with_context(|| bad(a.gains.display())))
         .collect::<Result<_>>()?;
     let kt = [per[0].kr(), per[1].kr(), per[2].kr()];
-    let k_r = attune::tuning::axes::k_r(kt).map_err(|e| bad_input(format!("{}: {e}", a.gains.display())))?;
+    let k_r = attune::tuning::axes::k_r(kt).with_context(|| bad(a.gains.display()))?;
     let col = |i: usize| [per[0].values[i], per[1].values[i], per[2].values[i]];
     let law = match file.arch {
         Arch::Cascade => LawGains::Cascade {
@@ -161,7 +162,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
     // Scenario.
     let (scenario, file_duration) = if Path::new(&a.scenario).exists() || a.scenario.ends_with(".toml") {
         let p = Path::new(&a.scenario);
-        parse_scenario(&read_text(p)?).map_err(|e| bad_input(format!("{}: {e}", p.display())))?
+        parse_scenario(&read_text(p)?).with_context(|| bad(p.display()))?
     } else {
         let axes = a
             .axes
@@ -185,7 +186,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             angle_deg: a.angle_deg,
             start: a.start,
         };
-        (build(&opts).map_err(|e| bad_input(format!("--scenario: {e}")))?, None)
+        (build(&opts).with_context(|| bad("--scenario"))?, None)
     };
     let saturation = match a.saturation.as_str() {
         "none" => None,
@@ -251,7 +252,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
 pub fn run(c: Config) -> Result<Exit> {
     let (dt, duration) = (c.opts.dt, c.opts.duration);
     let t0 = Instant::now();
-    let r = simulate(&c.models, c.law, &c.scenario, &c.opts).map_err(|e| bad_input(format!("{e}")))?;
+    let r = simulate(&c.models, c.law, &c.scenario, &c.opts)?;
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = &c.output {
         let mut w = csv::Writer::from_writer(Vec::new());
@@ -273,8 +274,7 @@ pub fn run(c: Config) -> Result<Exit> {
             "tau_pitch",
             "tau_yaw",
             "saturated",
-        ])
-        .map_err(|e| failure(e.to_string()))?;
+        ])?;
         for s in &r.samples {
             let d = |x: f64| format!("{:.6}", x.to_degrees());
             let mut row = vec![format!("{:.4}", s.t)];
@@ -284,9 +284,9 @@ pub fn run(c: Config) -> Result<Exit> {
             row.extend(s.rate.iter().map(|x| format!("{x:.6}")));
             row.extend(s.torque.iter().map(|x| format!("{x:.6}")));
             row.push(if s.saturated { "1".into() } else { "0".into() });
-            w.write_record(&row).map_err(|e| failure(e.to_string()))?;
+            w.write_record(&row)?;
         }
-        let bytes = w.into_inner().map_err(|e| failure(e.to_string()))?;
+        let bytes = w.into_inner()?;
         write_atomic(path, &bytes)?;
     }
     if let Some(path) = &c.plot {
@@ -298,8 +298,7 @@ pub fn run(c: Config) -> Result<Exit> {
             c.opts.filter_wn,
             c.opts.filter_xi
         );
-        let svg = attune::plot::render_svg(&attune::plot::time::simulation(&r, &title))
-            .map_err(|e| failure(e.to_string()))?;
+        let svg = attune::plot::render_svg(&attune::plot::time::simulation(&r, &title))?;
         write_atomic(path, svg.as_bytes())?;
     }
     let names = ["roll", "pitch", "yaw"];

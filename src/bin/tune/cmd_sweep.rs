@@ -1,9 +1,10 @@
 //! `tune sweep`: many tunes, one row each, safe against interruption.
 
 use crate::cli::{SweepArgs, SweepFormat};
-use crate::exit::{bad_input, failure, Exit};
+use crate::exit::{bad, bad_input, failed, failure, Exit};
 use crate::io::{read_text, write_atomic};
 use crate::setup::{load_plant, load_requirement};
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::Requirement;
@@ -25,7 +26,7 @@ fn requirement_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     for p in paths {
         if p.is_dir() {
             let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| bad_input(format!("{}: cannot read directory: {e}", p.display())))?
+                .with_context(|| bad(format!("{}: cannot read directory", p.display())))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.extension().is_some_and(|x| x == "toml"))
                 .collect();
@@ -115,7 +116,7 @@ fn lock(f: &std::fs::File, path: &Path) -> Result<()> {
 
 fn csv_line(row: &Row, header: bool) -> Result<Vec<u8>> {
     let mut w = csv::WriterBuilder::new().has_headers(header).from_writer(Vec::new());
-    w.serialize(row).map_err(|e| failure(e.to_string()))?;
+    w.serialize(row)?;
     w.into_inner().map_err(|e| failure(e.to_string()))
 }
 
@@ -163,17 +164,10 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
     } else {
         requirement_files(&a.reqs)?.iter().map(|p| load_requirement(&p.display().to_string())).collect::<Result<_>>()?
     };
-    let grid = a
-        .grid
-        .iter()
-        .map(|g| parse_grid(g).map_err(|e| bad_input(format!("--grid: {e}"))))
-        .collect::<Result<Vec<_>>>()?;
+    let grid = a.grid.iter().map(|g| parse_grid(g).with_context(|| bad("--grid"))).collect::<Result<Vec<_>>>()?;
     let fixes = if a.fix.is_empty() { vec!["none".to_string()] } else { a.fix.clone() };
-    let fixes = fixes
-        .iter()
-        .map(|f| parse_fix_set(f).map_err(|e| bad_input(format!("--fix: {e}"))))
-        .collect::<Result<Vec<_>>>()?;
-    let all = cases(&archs, &fixes, &bases, &grid).map_err(|e| bad_input(format!("sweep: {e}")))?;
+    let fixes = fixes.iter().map(|f| parse_fix_set(f).with_context(|| bad("--fix"))).collect::<Result<Vec<_>>>()?;
+    let all = cases(&archs, &fixes, &bases, &grid).with_context(|| bad("sweep"))?;
     let (shard_i, shard_n) = match &a.shard {
         None => (0, 1),
         Some(s) => {
@@ -194,7 +188,7 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
     // Checked here, not per case (every row once read `error` for a bad N).
     attune::arch::ControlLaw::new(Arch::Cascade)
         .with_deriv_filter(a.lp.deriv_filter)
-        .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
+        .with_context(|| bad("--deriv-filter"))?;
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
         SweepFormat::Jsonl
     } else {
@@ -280,10 +274,7 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
             for n in ap.notes() {
                 eprintln!("autopilot: {n}");
             }
-            let plant = loaded
-                .plant
-                .with_extra_delay(ap.lm.extra_delay)
-                .map_err(|e| bad_input(format!("{}: {e}", a.model.display())))?;
+            let plant = loaded.plant.with_extra_delay(ap.lm.extra_delay).with_context(|| bad(a.model.display()))?;
             (plant, Some(ap.lm.deriv_filter), Some(ap.lm.elements))
         }
         None => (loaded.plant.clone(), a.lp.deriv_filter, None),
@@ -310,21 +301,18 @@ pub fn run(c: Config) -> Result<Exit> {
         c;
     let prov_path = provenance_path(&output);
     let (done, mut file, write_header) = if resume {
-        let mut f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&output)
-            .map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        let mut f = std::fs::OpenOptions::new().append(true).open(&output).with_context(|| failed(output.display()))?;
         lock(&f, &output)?;
         let (done, _, len) = existing(&output, fmt)?;
         // Cut an incomplete last line left by a killed run.
-        f.set_len(len).map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        f.set_len(len).with_context(|| failed(output.display()))?;
         f.flush().ok();
         (done, f, len == 0)
     } else {
         let f = std::fs::File::create_new(&output)
-            .map_err(|e| failure(format!("{}: cannot create: {e}", output.display())))?;
+            .with_context(|| failed(format!("{}: cannot create", output.display())))?;
         lock(&f, &output)?;
-        let text = serde_json::to_string_pretty(&prov).map_err(|e| failure(e.to_string()))? + "\n";
+        let text = serde_json::to_string_pretty(&prov)? + "\n";
         write_atomic(&prov_path, text.as_bytes())?;
         (HashSet::new(), f, true)
     };
@@ -334,7 +322,7 @@ pub fn run(c: Config) -> Result<Exit> {
         // The header alone: serialise a dummy row with headers and keep the first line.
         let text = String::from_utf8(csv_line(&Row::default(), true)?).expect("utf-8");
         let header = text.lines().next().unwrap_or("").to_string() + "\n";
-        file.write_all(header.as_bytes()).map_err(|e| failure(format!("{}: {e}", output.display())))?;
+        file.write_all(header.as_bytes()).with_context(|| failed(output.display()))?;
         file.sync_data().ok();
     }
     let stop = Arc::new(AtomicBool::new(false));
@@ -363,7 +351,7 @@ pub fn run(c: Config) -> Result<Exit> {
         None
     };
     let t0 = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| failure(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let write_err: Mutex<Option<String>> = Mutex::new(None);
     pool.install(|| {
         todo.par_iter().for_each(|case| {
@@ -422,12 +410,12 @@ pub fn run(c: Config) -> Result<Exit> {
         return Ok(Exit::Interrupted);
     }
     if let Some(dir) = &plot {
-        std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: {e}", dir.display())))?;
+        std::fs::create_dir_all(dir).with_context(|| failed(dir.display()))?;
         for (name, fig) in [
             (FIGURES[0], attune::plot::sweep::achieved_drb(&rows)),
             (FIGURES[1], attune::plot::sweep::js_frontier(&rows)),
         ] {
-            let svg = attune::plot::render_svg(&fig).map_err(|e| failure(e.to_string()))?;
+            let svg = attune::plot::render_svg(&fig)?;
             write_atomic(&dir.join(name), svg.as_bytes())?;
         }
         eprintln!("wrote drb.svg and js.svg to {}", dir.display());

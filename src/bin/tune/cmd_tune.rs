@@ -2,11 +2,12 @@
 
 use crate::cli::TuneArgs;
 use crate::emit::{self, ExportAxis};
-use crate::exit::{bad_input, lib_error, worst, Exit};
+use crate::exit::{bad_input, worst, Exit};
 use crate::output::Output;
 use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, Search};
 use crate::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, Loaded};
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::{Axis, Requirement};
@@ -232,7 +233,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
         .map(|j| {
             let t0 = Instant::now();
             let (problem, res) = attune::tuning::tune::tune_exact_delay(&j.problem, &j.opts)
-                .map_err(|e| lib_error(j.model_path.display(), e))?;
+                .with_context(|| j.model_path.display().to_string())?;
             Ok(Done { res, problem, seconds: t0.elapsed().as_secs_f64() })
         })
         .collect();

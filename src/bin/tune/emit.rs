@@ -3,9 +3,10 @@
 
 use crate::autopilot::{Applied, Config};
 use crate::cli::ExportArgs;
-use crate::exit::{bad_input, failure};
+use crate::exit::{bad, bad_input, failed};
 use crate::fmt::num;
 use crate::io::write_atomic;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{Arch, Gains};
 use attune::autopilot::params::{ardupilot_file, format_value, px4_shell, qgc_file};
@@ -164,9 +165,9 @@ pub fn write(
     let mut unsafe_why: Vec<String> = design_unsafe.map(|s| s.to_string()).into_iter().collect();
     let mut clamps = Vec::new();
     for a in axes {
-        let scale = torque_scale(a.input).map_err(|e| bad_input(format!("--emit: {e}")))?;
-        let ex = a.applied.profile.export(&a.gains, scale).map_err(|e| bad_input(format!("--emit: {e}")))?;
-        let flown = analyze(a.problem, &ex.flown).map_err(|e| failure(format!("--emit: {e}")))?;
+        let scale = torque_scale(a.input).map_err(anyhow::Error::msg).with_context(|| bad("--emit"))?;
+        let ex = a.applied.profile.export(&a.gains, scale).with_context(|| bad("--emit"))?;
+        let flown = analyze(a.problem, &ex.flown).with_context(|| failed("--emit"))?;
         for p in ex.params.iter().filter(|p| p.clamped_from.is_some()) {
             clamps.push(format!(
                 "{} {} clamped to {} (documented range {})",
@@ -177,7 +178,7 @@ pub fn write(
             ));
         }
         if ex.clamped() {
-            let tuned = analyze(a.problem, &a.gains).map_err(|e| failure(format!("--emit: {e}")))?;
+            let tuned = analyze(a.problem, &a.gains).with_context(|| failed("--emit"))?;
             notes.push(format!(
                 "{}: as it will fly (clamped): J_S {} -> {}, J_R {} -> {}{}",
                 a.axis.name(),

@@ -42,6 +42,27 @@ impl fmt::Display for CliError {
 
 impl std::error::Error for CliError {}
 
+/// The context of an error that is bad input (exit 2): `what` names the file or the option,
+/// and the error it wraps says why. Used as `.with_context(|| bad(path.display()))`, so that
+/// the message is `what: cause` and the cause stays in the chain.
+pub fn bad(what: impl fmt::Display) -> CliError {
+    CliError { exit: Exit::BadInput, message: what.to_string() }
+}
+
+/// The context of an error that is a failure (exit 4), e.g. an output that cannot be written.
+pub fn failed(what: impl fmt::Display) -> CliError {
+    CliError { exit: Exit::Failure, message: what.to_string() }
+}
+
+/// The exit status of an error: the outermost [`CliError`]'s, else the library error's in
+/// its chain ([`exit_for`]), else a failure.
+pub fn exit_of_error(e: &anyhow::Error) -> Exit {
+    if let Some(c) = e.downcast_ref::<CliError>() {
+        return c.exit;
+    }
+    e.chain().find_map(|c| c.downcast_ref::<attune::Error>()).map_or(Exit::Failure, exit_for)
+}
+
 /// A bad-input error (exit 2).
 pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
     CliError { exit: Exit::BadInput, message: message.into() }.into()
@@ -59,11 +80,6 @@ pub fn exit_for(e: &attune::Error) -> Exit {
         attune::Error::Infeasible(_) => Exit::Infeasible,
         _ => Exit::BadInput,
     }
-}
-
-/// A library error with the context of `what` (a file, usually), mapped by [`exit_for`].
-pub fn lib_error(what: impl std::fmt::Display, e: attune::Error) -> anyhow::Error {
-    CliError { exit: exit_for(&e), message: format!("{what}: {e}") }.into()
 }
 
 /// The exit status of a design's outcome: met 0, not met 1, infeasible or unstable 3.
@@ -93,6 +109,22 @@ pub fn worst(a: Exit, b: Exit) -> Exit {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_exit_status_survives_context_and_the_message_keeps_its_cause() {
+        use anyhow::Context as _;
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "gone");
+        let e = Err::<(), _>(io).with_context(|| bad("m.toml")).context("while loading").unwrap_err();
+        assert_eq!(exit_of_error(&e), Exit::BadInput);
+        assert_eq!(format!("{e:#}"), "while loading: m.toml: gone");
+        // A library error keeps its own status under a plain context.
+        let lin = attune::Error::Linalg(attune::linalg::LinalgError::NoConvergence { n: 4, max_iter: 30 });
+        let e = Err::<(), _>(lin).context("pitch.toml").unwrap_err();
+        assert_eq!(exit_of_error(&e), Exit::Failure);
+        let e = Err::<(), _>(attune::Error::InvalidArgument("x".into())).context("pitch.toml").unwrap_err();
+        assert_eq!(exit_of_error(&e), Exit::BadInput);
+        assert_eq!(format!("{e:#}"), "pitch.toml: invalid argument: x");
+    }
 
     #[test]
     fn a_numerical_failure_is_not_bad_input() {

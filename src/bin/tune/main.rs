@@ -33,7 +33,7 @@ mod setup;
 mod ulog;
 
 use clap::Parser;
-use exit::{CliError, Exit};
+use exit::Exit;
 use std::process::ExitCode;
 
 fn run() -> anyhow::Result<Exit> {
@@ -68,7 +68,7 @@ fn main() -> ExitCode {
     match run() {
         Ok(code) => code.into(),
         Err(e) => {
-            let code = e.downcast_ref::<CliError>().map_or(Exit::Failure, |c| c.exit);
+            let code = exit::exit_of_error(&e);
             eprintln!("error: {e:#}");
             code.into()
         }

@@ -1,7 +1,8 @@
 //! Reading model files.
 
-use crate::exit::bad_input;
+use crate::exit::bad;
 use crate::io::read_text;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::spec::Model;
 use std::path::Path;
@@ -19,7 +20,7 @@ pub fn load_any_model(path: &Path) -> Result<Model> {
 
 fn load(path: &Path, rate_loop: bool) -> Result<Model> {
     let text = read_text(path)?;
-    let model = Model::parse(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let model = Model::parse(&text).with_context(|| bad(path.display()))?;
     let rate = if rate_loop { &model.rate_warnings[..] } else { &[] };
     for w in model.warnings.iter().chain(rate) {
         eprintln!("warning: {}: {w}", path.display());

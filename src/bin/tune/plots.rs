@@ -1,7 +1,8 @@
 //! `--plot DIR`: the figures of issue 4, written as SVG files.
 
-use crate::exit::{bad_input, failure};
+use crate::exit::{bad_input, failed};
 use crate::io::write_atomic;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{ControlLaw, Gains};
 use attune::metrics::{metrics, Metrics};
@@ -77,7 +78,7 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
     if designs.is_empty() {
         return Err(bad_input("--plot: nothing to draw"));
     }
-    std::fs::create_dir_all(dir).map_err(|e| failure(format!("{}: cannot create directory: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
     // Measured data are drawn over their measured range only.
     let (mut lo, mut hi) = (1e-2, 2e3);
     for d in designs {
@@ -88,17 +89,17 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
     }
     let mut computed = Vec::new();
     for d in designs {
-        let curves = frequency_curves(d.plant, &d.law, &d.gains.values, lo, hi, 1500)
-            .map_err(|e| failure(format!("--plot: {e}")))?;
+        let curves =
+            frequency_curves(d.plant, &d.law, &d.gains.values, lo, hi, 1500).with_context(|| failed("--plot"))?;
         let (mlo, mhi) = if d.plant.is_measured() { (lo, hi) } else { (lo / 10.0, hi * 10.0) };
-        let m = metrics(d.plant, &d.law, &d.gains.values, mlo, mhi).map_err(|e| failure(format!("--plot: {e}")))?;
+        let m = metrics(d.plant, &d.law, &d.gains.values, mlo, mhi).with_context(|| failed("--plot"))?;
         let dt = (step.t_end / 4000.0).min(1e-3);
         let s = if d.plant.is_measured() {
             None
         } else {
             Some(
                 filtered_step(d.plant, &d.law, &d.gains.values, d.pade, step.omega_n, step.xi, step.t_end, dt)
-                    .map_err(|e| failure(format!("--plot: {e}")))?,
+                    .with_context(|| failed("--plot"))?,
             )
         };
         computed.push(Computed { label: d.label.clone(), curves, metrics: m, step: s });
@@ -126,7 +127,7 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
         if name == FIGURES[4] {
             fig.title = format!("Response to a step filtered by F_θ (ω_n = {} rad/s, ξ = {})", step.omega_n, step.xi);
         }
-        let svg = render_svg(&fig).map_err(|e| failure(format!("{name}: {e}")))?;
+        let svg = render_svg(&fig).with_context(|| failed(name))?;
         let path = dir.join(name);
         write_atomic(&path, svg.as_bytes())?;
         written.push(path);

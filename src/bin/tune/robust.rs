@@ -2,12 +2,13 @@
 
 use crate::autopilot::Applied;
 use crate::cli::TuneArgs;
-use crate::exit::{bad_input, exit_of_outcome, lib_error, worst, Exit};
+use crate::exit::{bad_input, exit_of_outcome, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
 use crate::setup::{
     build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, Loaded,
 };
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Gains;
 use attune::spec::{Requirement, Uncertainty};
@@ -255,9 +256,9 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let path = path.as_path();
     let fam = family(&lf, &problem, applied.as_ref());
     let t0 = Instant::now();
-    let res = tune_robust(&fam, &opts).map_err(|e| lib_error(path.display(), e))?;
+    let res = tune_robust(&fam, &opts).with_context(|| path.display().to_string())?;
     let seconds = t0.elapsed().as_secs_f64();
-    let a = analyze(&problem, &res.gains).map_err(|e| lib_error(path.display(), e))?;
+    let a = analyze(&problem, &res.gains).with_context(|| path.display().to_string())?;
     let model_str = path.display().to_string();
     let mut warnings = Report::delay_warnings(&problem, &a);
     if !res.feasible {
@@ -349,8 +350,7 @@ fn plot_members(
         .iter()
         .filter_map(|&i| specs.iter().find(|s| s.label == members[i].label).map(|s| (i, s)))
         .map(|(i, s)| Ok((members[i].label.clone(), fam.problem(s)?.plant)))
-        .collect::<Result<_, attune::Error>>()
-        .map_err(|e| bad_input(format!("{e}")))?;
+        .collect::<Result<_, attune::Error>>()?;
     let designs: Vec<crate::plots::PlotDesign> = plants
         .iter()
         .map(|(label, plant)| crate::plots::PlotDesign {
@@ -372,11 +372,10 @@ pub fn analyze_gains(cfg: &crate::cmd_analyze::Config, lf: &LoadedFamily) -> Res
     let applied = cfg.applied.as_ref();
     for e in &cfg.entries {
         let t0 = Instant::now();
-        let lib = |err| lib_error(cfg.model_path.display(), err);
-        let a = analyze(&e.problem, &e.gains).map_err(lib)?;
+        let a = analyze(&e.problem, &e.gains).with_context(|| model_str.clone())?;
         let fam = family(lf, &e.problem, applied);
-        let members = member_reports(&fam, &fam.synthesis_members(), &e.gains).map_err(lib)?;
-        let (check, _, _) = dense_check(&fam, &e.gains).map_err(lib)?;
+        let members = member_reports(&fam, &fam.synthesis_members(), &e.gains).with_context(|| model_str.clone())?;
+        let (check, _, _) = dense_check(&fam, &e.gains).with_context(|| model_str.clone())?;
         let seconds = t0.elapsed().as_secs_f64();
         status = worst(status, exit_of_outcome(robust_outcome(&members, &check)));
         let report = Report {

@@ -1,9 +1,10 @@
 //! Turning arguments and files into library objects.
 
 use crate::cli::ProblemArgs;
-use crate::exit::bad_input;
+use crate::exit::{bad, bad_input};
 use crate::io::read_text;
 use crate::models::load_model;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{Arch, ControlLaw};
 use attune::spec::requirement::BUILTIN;
@@ -25,7 +26,7 @@ pub fn load_requirement(arg: &str) -> Result<Requirement> {
     }
     let text = read_text(path)?;
     let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| arg.to_string());
-    Requirement::parse(&text, &stem).map_err(|e| bad_input(format!("{}: {e}", path.display())))
+    Requirement::parse(&text, &stem).with_context(|| bad(path.display()))
 }
 
 /// A loaded model and its single-axis plant.
@@ -96,13 +97,13 @@ pub fn load_plant(path: &Path) -> Result<Loaded> {
 pub fn plant_of(model: Model, path: &Path) -> Result<Loaded> {
     match &model.dynamics {
         Dynamics::Lti(lti) => {
-            let plant = lti.to_plant().map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+            let plant = lti.to_plant().with_context(|| bad(path.display()))?;
             Ok(Loaded { model, plant, frd: None })
         }
         Dynamics::Frd(r) => {
             let file = relative_to(path, &r.file);
             let text = read_text(&file)?;
-            let d = parse_frd_csv(&text, r.min_coherence).map_err(|e| bad_input(format!("{}: {e}", file.display())))?;
+            let d = parse_frd_csv(&text, r.min_coherence).with_context(|| bad(file.display()))?;
             let om = d.frd.omega();
             let info = FrdInfo {
                 file: file.clone(),
@@ -146,9 +147,8 @@ pub fn build_problem(
     }
     let (law, plant) = match ap {
         None => {
-            let law = ControlLaw::new(arch)
-                .with_deriv_filter(args.lp.deriv_filter)
-                .map_err(|e| bad_input(format!("--deriv-filter: {e}")))?;
+            let law =
+                ControlLaw::new(arch).with_deriv_filter(args.lp.deriv_filter).with_context(|| bad("--deriv-filter"))?;
             (law, plant.clone())
         }
         Some(ap) => {
@@ -159,16 +159,14 @@ pub fn build_problem(
                     ap.profile.spec.autopilot.display()
                 )));
             }
-            let law = ap.lm.law().map_err(|e| bad_input(format!("--autopilot: {e}")))?;
-            let plant = plant
-                .with_extra_delay(ap.lm.extra_delay)
-                .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))?;
+            let law = ap.lm.law().with_context(|| bad("--autopilot"))?;
+            let plant = plant.with_extra_delay(ap.lm.extra_delay).with_context(|| bad(model_path.display()))?;
             (law, plant)
         }
     };
     Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
-        .map_err(|e| bad_input(format!("{}: {e}", model_path.display())))
+        .with_context(|| bad(model_path.display()))
 }
 
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.
