@@ -2,9 +2,7 @@
 
 use super::so3::{exp, from_euler_zyx};
 use crate::error::{Error, Result};
-use crate::spec::parse_toml;
 use nalgebra::{Matrix3, Vector3};
-use serde::Deserialize;
 
 /// A reference attitude `R_d(t)` (before the reference filter).
 #[derive(Clone, Debug, PartialEq)]
@@ -123,66 +121,6 @@ fn euler_on(axes: &[usize], a: f64) -> Matrix3<f64> {
         e[i] = a;
     }
     from_euler_zyx(e)
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Doc {
-    scenario: ScenarioDoc,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioDoc {
-    kind: String,
-    amplitude_deg: Option<f64>,
-    axes: Option<Vec<String>>,
-    half_period: Option<f64>,
-    w1: Option<f64>,
-    w2: Option<f64>,
-    length: Option<f64>,
-    axis: Option<[f64; 3]>,
-    angle_deg: Option<f64>,
-    start: Option<f64>,
-    duration: Option<f64>,
-}
-
-/// A scenario and, optionally, the simulation length it asks for.
-pub fn parse_scenario(text: &str) -> std::result::Result<(Scenario, Option<f64>), crate::SpecError> {
-    use crate::SpecError;
-    let d: Doc = parse_toml(text)?;
-    let s = d.scenario;
-    let axes = match &s.axes {
-        None => vec![1],
-        Some(v) => v
-            .iter()
-            .map(|a| match a.as_str() {
-                "roll" => Ok(0),
-                "pitch" => Ok(1),
-                "yaw" => Ok(2),
-                other => Err(SpecError::new("scenario.axes", format!("unknown axis `{other}`"))),
-            })
-            .collect::<std::result::Result<_, _>>()?,
-    };
-    let opts = Options {
-        kind: s.kind.clone(),
-        amplitude_deg: s.amplitude_deg,
-        axes,
-        half_period: s.half_period,
-        w1: s.w1,
-        w2: s.w2,
-        length: s.length,
-        axis: s.axis,
-        angle_deg: s.angle_deg,
-        start: s.start,
-    };
-    let sc = build(&opts).map_err(|e| SpecError::new("scenario", e.to_string()))?;
-    if let Some(t) = s.duration {
-        if !(t > 0.0 && t.is_finite()) {
-            return Err(SpecError::new("scenario.duration", format!("{t} s must be > 0")));
-        }
-    }
-    Ok((sc, s.duration))
 }
 
 /// Scenario options as the command line gives them.

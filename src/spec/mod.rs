@@ -9,11 +9,13 @@ pub mod model;
 mod model_checks;
 mod model_doc;
 pub mod requirement;
+pub mod scenario;
 
 pub use frd::{parse_frd_csv, FrdData};
 pub use gains::{GainsFile, GainsHeader};
 pub use model::{Axis, Dynamics, FrdRef, InputKind, LtiModel, Model, Uncertainty};
 pub use requirement::{Requirement, SensitivitySpec};
+pub use scenario::parse_scenario;
 
 use crate::error::SpecError;
 use serde::de::DeserializeOwned;

@@ -410,14 +410,11 @@ pub fn run(c: Config) -> Result<Exit> {
         return Ok(Exit::Interrupted);
     }
     if let Some(dir) = &plot {
-        std::fs::create_dir_all(dir).with_context(|| failed(dir.display()))?;
-        for (name, fig) in [
+        let figures = [
             (FIGURES[0], attune::plot::sweep::achieved_drb(&rows)),
             (FIGURES[1], attune::plot::sweep::js_frontier(&rows)),
-        ] {
-            let svg = attune::plot::render_svg(&fig)?;
-            write_atomic(&dir.join(name), svg.as_bytes())?;
-        }
+        ];
+        crate::plots::write_figures(dir, &figures)?;
         eprintln!("wrote drb.svg and js.svg to {}", dir.display());
     }
     Ok(Exit::Ok)

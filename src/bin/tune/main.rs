@@ -22,6 +22,7 @@ mod cmd_sweep;
 mod cmd_tune;
 mod emit;
 mod exit;
+mod flight_log;
 mod fmt;
 mod io;
 mod models;

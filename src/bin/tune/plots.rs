@@ -6,7 +6,7 @@ use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{ControlLaw, Gains};
 use attune::metrics::{metrics, Metrics};
-use attune::plot::{frequency, render_svg, time};
+use attune::plot::{frequency, render_svg, time, Figure};
 use attune::response::{filtered_step, frequency_curves, FrequencyCurves, StepResponse};
 use attune::spec::Requirement;
 use attune::tuning::AxisPlant;
@@ -78,7 +78,6 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
     if designs.is_empty() {
         return Err(bad_input("--plot: nothing to draw"));
     }
-    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
     // Measured data are drawn over their measured range only.
     let (mut lo, mut hi) = (1e-2, 2e3);
     for d in designs {
@@ -122,12 +121,21 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
     if !steps.is_empty() {
         figures.push((FIGURES[4], time::step(&steps)));
     }
-    let mut written = Vec::new();
-    for (name, mut fig) in figures {
-        if name == FIGURES[4] {
+    for (name, fig) in figures.iter_mut() {
+        if *name == FIGURES[4] {
             fig.title = format!("Response to a step filtered by F_θ (ω_n = {} rad/s, ξ = {})", step.omega_n, step.xi);
         }
-        let svg = render_svg(&fig).with_context(|| failed(name))?;
+    }
+    write_figures(dir, &figures)
+}
+
+/// The one figure tail of every subcommand: creates `dir`, renders each figure to SVG and
+/// writes it atomically as `dir/name`; returns the files written.
+pub fn write_figures(dir: &Path, figures: &[(&str, Figure)]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
+    let mut written = Vec::new();
+    for (name, fig) in figures {
+        let svg = render_svg(fig).with_context(|| failed(name))?;
         let path = dir.join(name);
         write_atomic(&path, svg.as_bytes())?;
         written.push(path);

@@ -1,0 +1,88 @@
+//! Which autopilot and which release: `px4`, `px4@1.15`, `ardupilot@4.5`, parsed and checked
+//! against the releases whose defaults the profiles hold.
+
+use super::{ardupilot, px4};
+use crate::error::{Error, Result};
+
+/// Which autopilot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Autopilot {
+    /// PX4 (`mc_att_control`, `mc_rate_control`).
+    Px4,
+    /// ArduPilot Copter (`AC_AttitudeControl`, `AC_PID`).
+    ArduPilot,
+}
+
+impl Autopilot {
+    /// `px4` or `ardupilot`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => "px4",
+            Autopilot::ArduPilot => "ardupilot",
+        }
+    }
+    /// The releases whose defaults the profile knows, oldest first.
+    pub fn versions(self) -> &'static [&'static str] {
+        match self {
+            Autopilot::Px4 => px4::VERSIONS,
+            Autopilot::ArduPilot => ardupilot::VERSIONS,
+        }
+    }
+    /// The release assumed when none is named.
+    pub fn default_version(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => px4::DEFAULT_VERSION,
+            Autopilot::ArduPilot => ardupilot::DEFAULT_VERSION,
+        }
+    }
+    /// The display name (`PX4`, `ArduPilot`).
+    pub fn display(self) -> &'static str {
+        match self {
+            Autopilot::Px4 => "PX4",
+            Autopilot::ArduPilot => "ArduPilot",
+        }
+    }
+}
+
+/// `px4`, `px4@1.14`, `ardupilot@4.5`: an autopilot and the release whose defaults apply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProfileSpec {
+    /// The autopilot.
+    pub autopilot: Autopilot,
+    /// The release (one of [`Autopilot::versions`]).
+    pub version: &'static str,
+    /// True when the release was named (otherwise the default was assumed).
+    pub version_given: bool,
+}
+
+impl ProfileSpec {
+    /// Parses `NAME[@VERSION]`.
+    pub fn parse(s: &str) -> Result<ProfileSpec> {
+        let (name, ver) = match s.split_once('@') {
+            Some((n, v)) => (n, Some(v)),
+            None => (s, None),
+        };
+        let autopilot = match name.to_ascii_lowercase().as_str() {
+            "px4" => Autopilot::Px4,
+            "ardupilot" | "arducopter" => Autopilot::ArduPilot,
+            other => {
+                return Err(Error::InvalidArgument(format!("unknown autopilot `{other}` (use px4 or ardupilot)")));
+            }
+        };
+        let known = autopilot.versions();
+        let version = match ver {
+            None => autopilot.default_version(),
+            Some(v) => {
+                let v = v.trim_start_matches('v');
+                *known.iter().find(|k| **k == v).ok_or_else(|| {
+                    Error::InvalidArgument(format!(
+                        "{} release `{v}` is not known; known: {}",
+                        autopilot.display(),
+                        known.join(", ")
+                    ))
+                })?
+            }
+        };
+        Ok(ProfileSpec { autopilot, version, version_given: ver.is_some() })
+    }
+}

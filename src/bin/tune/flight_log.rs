@@ -1,0 +1,129 @@
+//! A flight log of either kind (PX4 ULog, or CSV with `--columns`) into one axis's input,
+//! output and reference, with what was read and what looks wrong.
+
+use crate::exit::{bad, bad_input};
+use crate::io::read_text;
+use anyhow::Context as _;
+use anyhow::Result;
+use attune::ident::Series;
+use std::path::Path;
+
+/// What was read, for the report and the model file.
+pub struct Source {
+    /// (signal, description) pairs.
+    pub signals: Vec<(String, String)>,
+    pub includes: Vec<&'static str>,
+    pub warnings: Vec<String>,
+    pub landed: Vec<(f64, bool)>,
+}
+
+pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Option<Series>, Source)> {
+    let mut names = [("time", "time_s".to_string()), ("u", "u".into()), ("y", "y".into()), ("r", "r".into())];
+    let mut r_given = false;
+    let mut seen: Vec<&str> = Vec::new();
+    for item in columns.into_iter().flat_map(|c| c.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+        let (k, v) = item.split_once('=').ok_or_else(|| bad_input(format!("--columns `{item}`: expected KEY=NAME")))?;
+        let slot = names
+            .iter_mut()
+            .find(|n| n.0 == k.trim())
+            .ok_or_else(|| bad_input(format!("--columns: `{k}` is not one of time, u, y, r")))?;
+        if seen.contains(&slot.0) {
+            return Err(bad_input(format!("--columns: {} is mapped twice", slot.0)));
+        }
+        seen.push(slot.0);
+        slot.1 = v.trim().to_string();
+        r_given |= k.trim() == "r";
+    }
+    for i in 0..names.len() {
+        for j in 0..i {
+            if names[i].1 == names[j].1 && (j < 3 || r_given || i < 3) {
+                return Err(bad_input(format!(
+                    "--columns: {} and {} are both the column `{}`: the signals must be different columns",
+                    names[j].0, names[i].0, names[i].1
+                )));
+            }
+        }
+    }
+    let text = read_text(path)?;
+    let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let header: Vec<String> = rdr.headers().with_context(|| bad(path.display()))?.iter().map(String::from).collect();
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let idx: Vec<Option<usize>> = names.iter().map(|n| col(&n.1)).collect();
+    for (k, (key, name)) in names.iter().enumerate().take(3) {
+        if idx[k].is_none() {
+            return Err(bad_input(format!(
+                "{}: no column `{name}` for {key} (the header has {}); map it with --columns {key}=NAME",
+                path.display(),
+                header.join(", ")
+            )));
+        }
+    }
+    if r_given && idx[3].is_none() {
+        return Err(bad_input(format!("{}: no column `{}` for r", path.display(), names[3].1)));
+    }
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for (line, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| bad(path.display()))?;
+        for k in 0..4 {
+            if let Some(i) = idx[k] {
+                let f = rec.get(i).unwrap_or("");
+                let v: f64 = f.parse().map_err(|_| {
+                    bad_input(format!("{}: line {}: {} `{f}` is not a number", path.display(), line + 2, names[k].1))
+                })?;
+                cols[k].push(v);
+            }
+        }
+    }
+    let t = cols[0].clone();
+    let s = |v: &Vec<f64>| Series { t: t.clone(), v: v.clone() };
+    let r = idx[3].map(|_| s(&cols[3]));
+    let mut signals = vec![("u".to_string(), names[1].1.clone()), ("y".into(), names[2].1.clone())];
+    if r.is_some() {
+        signals.push(("r".into(), names[3].1.clone()));
+    }
+    Ok((
+        s(&cols[1]),
+        s(&cols[2]),
+        r,
+        Source { signals, includes: Vec::new(), warnings: Vec::new(), landed: Vec::new() },
+    ))
+}
+
+pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
+    let l = crate::ulog::read(path, axis).map_err(bad_input)?;
+    let mut warnings = Vec::new();
+    if l.dropout_ms > 0 {
+        warnings.push(format!("the log has dropouts: {} ms of data lost", l.dropout_ms));
+    }
+    if let Some(why) = &l.incomplete {
+        warnings.push(format!("the log does not end cleanly ({why}): its valid part is used"));
+    }
+    let mut includes = Vec::new();
+    let mut signals = Vec::new();
+    for (k, (topic, field, stamped)) in l.sources.iter().enumerate() {
+        let role = ["u", "y", "r"][k];
+        signals
+            .push((role.to_string(), format!("{topic}.{field}{}", if *stamped { " at timestamp_sample" } else { "" })));
+        if role == "u" && !stamped {
+            warnings.push(format!(
+                "{topic} has no timestamp_sample: stamped at publication, the identified delay is off by the computation time"
+            ));
+        }
+        if role == "u" && *stamped {
+            includes.push("sampling");
+        }
+        if role == "y" && topic == "vehicle_angular_velocity" {
+            includes.push("gyro_filter");
+        }
+    }
+    if let Some(sdlog) = l.params.get("SDLOG_PROFILE") {
+        let p = *sdlog as i64;
+        if p & (8 | 16) == 0 {
+            warnings.push(format!(
+                "SDLOG_PROFILE = {p}: neither the system-identification (8) nor the high-rate (16) profile is on, so the rate \
+                 topics are logged at 50 Hz"
+            ));
+        }
+    }
+    Ok((l.u, l.y, l.r, Source { signals, includes, warnings, landed: l.landed }))
+}
