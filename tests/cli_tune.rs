@@ -223,3 +223,15 @@ fn an_unmet_requirement_is_said_on_stderr_when_the_report_goes_to_a_file() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("requirement NOT met"));
 }
+
+#[test]
+fn no_arguments_print_a_short_usage_with_an_example() {
+    let out = tune().output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.lines().count() <= 10, "not short: {err}");
+    for needle in ["example: tune --arch cascade --req hbw data/pitch.toml", "tune analyze", "tune identify", "--help"] {
+        assert!(err.contains(needle), "{needle}: {err}");
+    }
+}

@@ -56,6 +56,7 @@ tune: structured H-infinity tuning of multirotor attitude controllers
 
   tune --arch cascade --req hbw MODEL.toml    tune one axis, e.g. data/pitch.toml
   tune analyze --gains FILE --req hbw MODEL   check given gains
+  tune identify LOG.ulg --axis pitch -o M     a model from a flight log
   tune simulate | sweep | norm ...            see tune --help and tune help <command>
 
 example: tune --arch cascade --req hbw data/pitch.toml -o gains.toml
