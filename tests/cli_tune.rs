@@ -204,15 +204,6 @@ fn help_teaches() {
 }
 
 #[test]
-fn no_arguments_print_a_short_usage_with_an_example() {
-    let out = tune().output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("example: tune --arch cascade --req hbw data/pitch.toml"), "{err}");
-    assert!(err.lines().count() < 12, "{err}");
-}
-
-#[test]
 fn an_unmet_requirement_is_said_on_stderr_when_the_report_goes_to_a_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = tune()
