@@ -397,3 +397,34 @@ fn disk_margin_requirement_is_enforced() {
     let out = tune().args(["--robust", "--arch", "cascade", "--req", r, "data/pitch-uncertain.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn regression_a_tiny_integral_gain_is_not_called_unstable() {
+    // ki = 1e-15 put its closed-loop pole at −7e-15, which the eigenvalues cannot tell from
+    // the axis: the report said UNSTABLE (a pole certainly in the right half-plane), wrongly.
+    for ki in ["1e-15", "1e-30", "1e-320"] {
+        let gains = format!("kp=0.142,ki={ki},kd=0.00263,kr=12.5");
+        let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gains, "data/pitch.toml"];
+        let (code, v) = tune_json(&args);
+        assert_eq!(code, Some(3), "{ki}: not certified, so not flown");
+        assert_eq!(v["stable"], false);
+        let p = v["axis_pole"].as_array().unwrap_or_else(|| panic!("{ki}: no axis_pole: {v}"));
+        assert!(p[0].as_f64().unwrap().abs() < 1e-9 && p[1].as_f64().unwrap() == 0.0, "{ki}: {p:?}");
+        let out = tune().args(args).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("NOT CERTIFIED STABLE") && !text.contains("UNSTABLE"), "{ki}: {text}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("give ki = 0"), "{ki}");
+    }
+    // A clearly unstable design still reads UNSTABLE, with no axis pole.
+    let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=1,ki=0,kd=0,kr=3", "data/pitch.toml"];
+    let (code, v) = tune_json(&args);
+    assert_eq!(code, Some(3));
+    assert!(v["axis_pole"].is_null());
+    let out = tune().args(args).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("status     UNSTABLE"));
+    // A usable small ki is stable and certified.
+    let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=0.142,ki=1e-6,kd=0.00263,kr=12.5"];
+    let (code, v) = tune_json(&[&args[..], &["data/pitch.toml"]].concat());
+    assert_eq!(code, Some(1));
+    assert_eq!(v["stable"], true);
+}

@@ -222,7 +222,8 @@ fn no_arguments_print_a_short_usage_with_an_example() {
     assert!(out.stdout.is_empty());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.lines().count() <= 10, "not short: {err}");
-    for needle in ["example: tune --arch cascade --req hbw data/pitch.toml", "tune analyze", "tune identify", "--help"] {
+    for needle in ["example: tune --arch cascade --req hbw data/pitch.toml", "tune analyze", "tune identify", "--help"]
+    {
         assert!(err.contains(needle), "{needle}: {err}");
     }
 }

@@ -84,6 +84,10 @@ pub struct Analysis {
     pub metrics: Metrics,
     /// Closed-loop poles (rational model).
     pub poles: Vec<PoleInfo>,
+    /// When not stable only because a pole lies on the imaginary axis to within the numerical
+    /// resolution of the eigenvalues (stability undecided in double precision, so not
+    /// certified): that pole. `None` when stable, or when a pole is certainly unstable.
+    pub axis_pole: Option<C64>,
 }
 
 /// What a design amounts to, in one word: the classification every report and exit status
@@ -113,6 +117,22 @@ impl Analysis {
         } else {
             Outcome::NotMet
         }
+    }
+
+    /// The integral gain behind an [`Analysis::axis_pole`] at the origin: a positive integral
+    /// gain so small that its closed-loop pole (about `−ki·c` for a loop constant `c`) is
+    /// below what the eigenvalues resolve next to the loop's other poles. Its name and value.
+    pub fn weak_integrator(&self) -> Option<(&'static str, f64)> {
+        let p = self.axis_pole?;
+        // On the axis and at the origin (not an oscillation on the axis).
+        if p.im.abs() > 1e-6 {
+            return None;
+        }
+        let names = self.gains.arch.gain_names();
+        (0..4)
+            .filter(|&i| matches!(names[i], "ki" | "kwi") && self.gains.values[i] > 0.0)
+            .map(|i| (names[i], self.gains.values[i]))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     /// Stable, `J_R ≤ 1 + FEAS_TOL` on the Padé model and with the exact delay, and the disk
@@ -264,6 +284,7 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
         disk_ok,
         metrics: m,
         poles,
+        axis_pole: n.axis_pole,
     })
 }
 

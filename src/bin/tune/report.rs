@@ -162,6 +162,9 @@ struct JsonReport<'a> {
     input_disk_gain_margin_db: Option<f64>,
     disk_alpha_min: Option<f64>,
     stable: bool,
+    /// The pole that left stability undecided (on the imaginary axis to within the
+    /// resolution), `[re, im]`.
+    axis_pole: Option<[f64; 2]>,
     met: bool,
     poles: &'a [PoleInfo],
     pade: usize,
@@ -185,6 +188,14 @@ impl Report<'_> {
     /// Differences between the Padé model and the exact delay above 1e-3 relative.
     pub fn delay_warnings(problem: &Problem, a: &Analysis) -> Vec<String> {
         let mut w = Vec::new();
+        if let Some((name, v)) = a.weak_integrator() {
+            w.push(format!(
+                "{name} = {}: an integral gain this small puts its closed-loop pole at the origin to within the numerical \
+                 resolution, so stability cannot be certified; it would act over decades or longer: give {name} = 0 \
+                 for no integral action, or a larger {name}",
+                attune::fmt_short(v, 4)
+            ));
+        }
         if let (true, Some(g)) = (a.stable, a.metrics.input_disk_gain_margin_db()) {
             if g < ACTUATOR_MARGIN_DB {
                 w.push(format!(
@@ -267,6 +278,7 @@ impl Report<'_> {
             input_disk_gain_margin_db: opt(m.input_disk_gain_margin_db()),
             disk_alpha_min: self.problem.disk_alpha_min,
             stable: a.stable,
+            axis_pole: a.axis_pole.map(|p| [p.re, p.im]),
             met: a.met,
             poles: &a.poles,
             pade: self.problem.pade,
@@ -420,7 +432,14 @@ impl Report<'_> {
                     "UNSTABLE (Nyquist criterion on the data, {} unstable plant poles declared)",
                     self.problem.plant.frd().map_or(0, |f| f.1)
                 ),
-                None => "UNSTABLE".to_string(),
+                None => match a.axis_pole {
+                    Some(p) => format!(
+                        "NOT CERTIFIED STABLE (treated as unstable): a closed-loop pole at {} lies on the imaginary axis \
+                         to within the numerical resolution of the eigenvalues",
+                        pole_text(p)
+                    ),
+                    None => "UNSTABLE".to_string(),
+                },
             }
         } else if a.jr > 1.0 + FEAS_TOL {
             format!("J_R = {} > 1: control-moderation constraint violated", num(a.jr, 6))
@@ -480,6 +499,14 @@ impl Report<'_> {
             ReportFormat::Json => serde_json::to_string_pretty(&self.json()).expect("serialisable") + "\n",
             ReportFormat::Toml => self.toml(),
         }
+    }
+}
+
+fn pole_text(p: attune::linalg::C64) -> String {
+    if p.im == 0.0 {
+        num(p.re, 4)
+    } else {
+        format!("{}{}{}j", num(p.re, 4), if p.im < 0.0 { "-" } else { "+" }, num(p.im.abs(), 4))
     }
 }
 

@@ -82,6 +82,9 @@ pub struct Norms {
     pub stable: bool,
     /// Closed-loop poles of `W_S S` (model only; empty for measured data).
     pub poles: Vec<C64>,
+    /// Not stable because a pole lies on the imaginary axis to within the numerical
+    /// resolution of the eigenvalues (not certainly in the right half-plane): that pole.
+    pub axis_pole: Option<C64>,
 }
 
 /// A single-axis synthesis problem.
@@ -279,7 +282,11 @@ impl Problem {
         let js = hinf_norm(&s, &o)?;
         if !js.stability.is_stable() {
             let u = ChannelNorm::UNSTABLE;
-            return Ok(Norms { js: u, jr: u, jd: u, stable: false, poles: js.poles });
+            let axis_pole = match js.stability {
+                crate::norm::Stability::ImaginaryAxisPole { pole } => Some(pole),
+                _ => None,
+            };
+            return Ok(Norms { js: u, jr: u, jd: u, stable: false, poles: js.poles, axis_pole });
         }
         o.hints = hints_r.to_vec();
         let jr = hinf_norm(&r, &o)?;
@@ -294,7 +301,14 @@ impl Problem {
             }
             None => ChannelNorm { value: 0.0, peak_rad_s: None },
         };
-        Ok(Norms { js: ChannelNorm::of(&js), jr: ChannelNorm::of(&jr), jd, stable: true, poles: js.poles })
+        Ok(Norms {
+            js: ChannelNorm::of(&js),
+            jr: ChannelNorm::of(&jr),
+            jd,
+            stable: true,
+            poles: js.poles,
+            axis_pole: None,
+        })
     }
 
     /// For measured data, the Nyquist verdict on the data with its reason when the data
@@ -323,7 +337,7 @@ impl Problem {
     fn measured_norms(&self, gains: &[f64; 4], unstable_poles: usize) -> Norms {
         if self.nyquist_verdict(gains, unstable_poles) != super::nyquist::Verdict::Stable {
             let u = ChannelNorm::UNSTABLE;
-            return Norms { js: u, jr: u, jd: u, stable: false, poles: Vec::new() };
+            return Norms { js: u, jr: u, jd: u, stable: false, poles: Vec::new(), axis_pole: None };
         }
         let zero = ChannelNorm { value: 0.0, peak_rad_s: None };
         let (mut js, mut jr, mut jd) = (zero, zero, zero);
@@ -342,7 +356,7 @@ impl Problem {
                 }
             }
         }
-        Norms { js, jr, jd, stable: true, poles: Vec::new() }
+        Norms { js, jr, jd, stable: true, poles: Vec::new(), axis_pole: None }
     }
 
     /// `Δ = 1 − K·y` at grid point `k`: the return difference at the plant input.
