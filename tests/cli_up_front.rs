@@ -135,6 +135,12 @@ fn regression_analyze_checks_the_export_before_the_report() {
     }
     let analyze = ["analyze", "--req", "lbw", "--autopilot", "px4@1.15", "--gains", "a.toml"];
     s.refused(&with(&analyze, &["--compare", "b.toml", "--emit", "px4", "o.params", "pitch.toml"]), "one gain set");
+    // One gain set given with --compare alone is one gain set: exported (a refactor once
+    // refused it).
+    let one = ["analyze", "--req", "lbw", "--autopilot", "px4@1.15", "--compare", "a.toml", "pitch.toml"];
+    let out = tune().current_dir(s.dir.path()).args(one).args(["--emit", "px4", "o.params"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(s.p("o.params").exists());
     // A torque model without its scale cannot be exported: said before the report.
     std::fs::copy("tests/data/pitch_torque_nofactor.toml", s.p("torque.toml")).unwrap();
     s.refused(&with(&analyze, &["--emit", "px4", "o.params", "torque.toml"]), "--emit");

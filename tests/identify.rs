@@ -366,3 +366,34 @@ fn regression_plot_on_a_refused_log_neither_panics_nor_writes() {
     assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!figs.exists());
 }
+
+#[test]
+fn regression_a_logging_glitch_is_repaired_and_said_not_blamed_on_the_excitation() {
+    // One sample of 1e30 in the rate once made the whole log "too little excitation".
+    let f = Flight::reference();
+    let (u, y, r) = f.fly();
+    let (sig, rep) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    assert!(rep.spikes.is_empty(), "spikes found in a clean flight: {:?}", rep.spikes);
+    let clean = identify(&sig, &IdentifyOptions::default()).unwrap().model.unwrap();
+    let mut y2 = y.clone();
+    let k = y2.t.iter().position(|&t| t >= 50.0).unwrap();
+    y2.v[k] = 1e30;
+    y2.v[k + 700] *= 1e4;
+    let (sig2, rep2) = uniform(&u, &y2, Some(&r), 4.0, 96.0).unwrap();
+    assert_eq!(rep2.spikes.len(), 2, "{:?}", rep2.spikes);
+    assert_eq!(rep2.spikes[0], ("y", y2.t[k], 1e30));
+    let id = identify(&sig2, &IdentifyOptions::default()).unwrap();
+    let m = id.model.unwrap_or_else(|| panic!("{:?}", id.unsupported));
+    let (lo, hi) = id.band.unwrap();
+    for w in attune::lti::log_grid(lo, hi, 50) {
+        let (a, b) = (m.model.freqresp(w), clean.model.freqresp(w));
+        assert!((db(a) - db(b)).abs() < 0.05 && phase_err(a, b) < 0.5, "{w} rad/s: {a} vs {b}");
+    }
+    // Many spikes are not a glitch: refused, naming the signal.
+    let mut y3 = y.clone();
+    for i in (1000..y3.v.len()).step_by(500) {
+        y3.v[i] = 1e30;
+    }
+    let e = uniform(&u, &y3, Some(&r), 4.0, 96.0).unwrap_err().to_string();
+    assert!(e.contains("y:") && e.contains("corrupt"), "{e}");
+}

@@ -58,6 +58,57 @@ impl Series {
         (out, dropped, unsorted)
     }
 
+    /// Replaces isolated spikes (logging glitches) by the line between their neighbours;
+    /// returns each spike's time and value. A spike is one to [`MAX_SPIKE_LEN`] samples that
+    /// jump away from the sample before and come back, by more than [`SPIKE_SIGMAS`] robust
+    /// standard deviations (1.4826 × the median absolute deviation, which a glitch cannot
+    /// inflate) and more than [`SPIKE_RANGE`] times the signal's 99th-percentile excursion
+    /// from its median (so that no recurring feature of the signal qualifies). Only at 200 Hz
+    /// or faster: three samples are then under 15 ms, shorter than any excursion an airframe's
+    /// rates or a pilot's setpoint make; a 50 Hz log's short stick movement is data. A signal
+    /// without spread (constant, or mostly zero) has no scale and is left alone. A value of
+    /// 1e30 in a rate log once passed as data and was blamed on the excitation.
+    pub fn despiked(mut self) -> (Series, Vec<(f64, f64)>) {
+        let n = self.v.len();
+        let mut spikes = Vec::new();
+        if n < 3 || self.median_dt().is_none_or(|dt| dt > 5e-3) {
+            return (self, spikes);
+        }
+        let mut dev: Vec<f64> = {
+            let mut v = self.v.clone();
+            v.sort_by(f64::total_cmp);
+            let med = v[n / 2];
+            self.v.iter().map(|x| (x - med).abs()).collect()
+        };
+        dev.sort_by(f64::total_cmp);
+        let (scale, q99) = (1.4826 * dev[n / 2], dev[(0.99 * (n - 1) as f64) as usize]);
+        if !(scale > 0.0 && q99.is_finite()) {
+            return (self, spikes);
+        }
+        let far = (SPIKE_SIGMAS * scale).max(SPIKE_RANGE * q99);
+        let mut i = 1;
+        while i + 1 < n {
+            // A run i..j of samples far from the sample before it, followed by one back near it.
+            let before = self.v[i - 1];
+            let mut j = i;
+            while j < n && j - i < MAX_SPIKE_LEN && (self.v[j] - before).abs() > far {
+                j += 1;
+            }
+            let same_side = (i..j).all(|k| (self.v[k] - before).signum() == (self.v[i] - before).signum());
+            if j > i && j < n && (self.v[j] - before).abs() <= far && same_side {
+                let (t0, t1, v0, v1) = (self.t[i - 1], self.t[j], before, self.v[j]);
+                for k in i..j {
+                    spikes.push((self.t[k], self.v[k]));
+                    self.v[k] = v0 + (v1 - v0) * (self.t[k] - t0) / (t1 - t0);
+                }
+                i = j + 1;
+            } else {
+                i += 1;
+            }
+        }
+        (self, spikes)
+    }
+
     /// Linear interpolation at `t` (inside the span).
     fn at(&self, t: f64, hint: &mut usize) -> f64 {
         let n = self.t.len();
@@ -79,6 +130,18 @@ impl Series {
         self.v[i] + a * (self.v[i + 1] - self.v[i])
     }
 }
+
+/// A spike departs from both neighbours by more than this many robust standard deviations.
+pub const SPIKE_SIGMAS: f64 = 50.0;
+
+/// A spike also departs by more than this many times the signal's 99th-percentile excursion.
+pub const SPIKE_RANGE: f64 = 10.0;
+
+/// The longest run of samples that counts as one spike.
+pub const MAX_SPIKE_LEN: usize = 3;
+
+/// More spikes than this fraction of a signal's samples is not a glitch but bad data.
+pub const MAX_SPIKE_FRACTION: f64 = 1e-3;
 
 /// Gaps up to this long (s) are interpolated across; a longer one ends the segment.
 pub const MAX_BRIDGED_GAP: f64 = 0.05;
@@ -132,6 +195,9 @@ pub struct ResampleReport {
     pub dropped: usize,
     /// Samples that were out of time order (sorted).
     pub reordered: usize,
+    /// Isolated spikes replaced by their neighbours' line ([`Series::despiked`]): (signal,
+    /// time s, value).
+    pub spikes: Vec<(&'static str, f64, f64)>,
     /// Every gap that ended a segment: (start s, length s, signal).
     pub cuts: Vec<(f64, f64, &'static str)>,
     /// Gaps bridged by interpolation: (start s, length s, signal).
@@ -151,6 +217,17 @@ pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -
         let (c, d, o) = s.cleaned();
         rep.dropped += d;
         rep.reordered += o;
+        let (c, spikes) = c.despiked();
+        if spikes.len() as f64 > MAX_SPIKE_FRACTION * c.t.len() as f64 && spikes.len() > 1 {
+            return Err(Error::InvalidArgument(format!(
+                "{name}: {} samples jump more than {SPIKE_SIGMAS} standard deviations away from their neighbours and \
+                 back (the first at {:.4} s: {}): the signal is corrupt, not glitched once; check the log or the column",
+                spikes.len(),
+                spikes[0].0,
+                spikes[0].1
+            )));
+        }
+        rep.spikes.extend(spikes.into_iter().map(|(t, v)| (name, t, v)));
         if c.t.len() < 16 {
             return Err(Error::InvalidArgument(format!(
                 "{name}: {} usable samples, too few for a spectrum",
@@ -230,6 +307,41 @@ pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn despiking_removes_glitches_and_leaves_signals_alone() {
+        let t: Vec<f64> = (0..2000).map(|k| k as f64 * 1e-3).collect();
+        let chirp: Vec<f64> = t.iter().map(|&x| (40.0 * x * x).sin()).collect();
+        let s = Series::new(t.clone(), chirp.clone()).unwrap();
+        let (c, spikes) = s.clone().despiked();
+        assert!(spikes.is_empty() && c == s, "a clean chirp was changed");
+        // One sample, and a run of two, far out and back.
+        let mut v = chirp.clone();
+        v[500] = 1e30;
+        v[900] = -300.0;
+        v[901] = -280.0;
+        let (c, spikes) = Series::new(t.clone(), v).unwrap().despiked();
+        assert_eq!(spikes, vec![(t[500], 1e30), (t[900], -300.0), (t[901], -280.0)]);
+        assert!((c.v[500] - 0.5 * (chirp[499] + chirp[501])).abs() < 1e-12);
+        assert!(c.v.iter().all(|x| x.abs() <= 1.0 + 1e-12));
+        // A step that stays is a step, and a constant or mostly-zero signal has no scale.
+        let step: Vec<f64> = (0..2000).map(|k| if k < 1000 { 0.01 * (k as f64).sin() } else { 5.0 }).collect();
+        assert!(Series::new(t.clone(), step).unwrap().despiked().1.is_empty());
+        let mut zero = vec![0.0; 2000];
+        zero[700] = 1.0;
+        assert!(Series::new(t.clone(), zero).unwrap().despiked().1.is_empty());
+        // An excursion longer than a glitch is data, however large, and so is anything in a log
+        // slower than 200 Hz (the reference PX4 log's 50 Hz yaw setpoint has two-sample ones).
+        let mut quiet: Vec<f64> = (0..2000).map(|k| 1e-3 * (k as f64 * 0.7).sin()).collect();
+        for k in (100..1900).step_by(300) {
+            quiet[k..k + 10].fill(0.07);
+        }
+        assert!(Series::new(t.clone(), quiet).unwrap().despiked().1.is_empty());
+        let slow: Vec<f64> = t.iter().map(|x| x * 20.0).collect();
+        let mut v = chirp.clone();
+        v[500] = 1e30;
+        assert!(Series::new(slow, v).unwrap().despiked().1.is_empty());
+    }
+
     use super::*;
 
     #[test]

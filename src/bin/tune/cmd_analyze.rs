@@ -112,9 +112,6 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     if args.robust && (!targets.is_empty() || plot.is_some()) {
         return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
     }
-    if !targets.is_empty() && !compare.is_empty() {
-        return Err(bad_input("--emit exports one gain set; drop --compare"));
-    }
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
     let plants =
@@ -178,6 +175,9 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     }
     if sets.len() > 1 && out.format == crate::cli::ReportFormat::Toml {
         return Err(bad_input("--format toml writes one gains file; use text or json with --compare"));
+    }
+    if !targets.is_empty() && sets.len() > 1 {
+        return Err(bad_input("--emit exports one gain set; drop --compare"));
     }
     // --emit needs an exportable law and model (a torque model needs its scale).
     if !targets.is_empty() {

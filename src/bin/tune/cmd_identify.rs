@@ -120,6 +120,15 @@ pub fn run(c: Config) -> Result<Exit> {
     if rep.dropped > 0 {
         notes.push(format!("{} samples dropped (repeated times or values not finite)", rep.dropped));
     }
+    if let Some((name, t, v)) = rep.spikes.first() {
+        warnings.push(format!(
+            "{} isolated spike(s) replaced by the line between their neighbours (the first in {name} at {} s: {}): \
+             logging glitches?",
+            rep.spikes.len(),
+            num(*t, 6),
+            attune::fmt_short(*v, 4)
+        ));
+    }
     if rep.reordered > 0 {
         warnings.push(format!("{} samples were out of time order and were sorted", rep.reordered));
     }
