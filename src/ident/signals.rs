@@ -74,14 +74,11 @@ impl Series {
         if n < 3 || self.median_dt().is_none_or(|dt| dt > 5e-3) {
             return (self, spikes);
         }
-        let mut dev: Vec<f64> = {
-            let mut v = self.v.clone();
-            v.sort_by(f64::total_cmp);
-            let med = v[n / 2];
-            self.v.iter().map(|x| (x - med).abs()).collect()
-        };
-        dev.sort_by(f64::total_cmp);
-        let (scale, q99) = (1.4826 * dev[n / 2], dev[(0.99 * (n - 1) as f64) as usize]);
+        // Order statistics by selection, not sorting (linear time: this runs on every signal).
+        let nth = |v: &mut [f64], k: usize| *v.select_nth_unstable_by(k, f64::total_cmp).1;
+        let med = nth(&mut self.v.clone(), n / 2);
+        let mut dev: Vec<f64> = self.v.iter().map(|x| (x - med).abs()).collect();
+        let (scale, q99) = (1.4826 * nth(&mut dev, n / 2), nth(&mut dev, (0.99 * (n - 1) as f64) as usize));
         if !(scale > 0.0 && q99.is_finite()) {
             return (self, spikes);
         }
