@@ -186,9 +186,7 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
         return Err(bad_input("--starts must be >= 1 and --pade in 1..=10"));
     }
     // Checked here, not per case (every row once read `error` for a bad N).
-    attune::arch::ControlLaw::new(Arch::Cascade)
-        .with_deriv_filter(a.lp.deriv_filter)
-        .with_context(|| bad("--deriv-filter"))?;
+    crate::setup::paper_law(Arch::Cascade, a.lp.deriv_filter)?;
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
         SweepFormat::Jsonl
     } else {

@@ -147,8 +147,7 @@ pub fn build_problem(
     }
     let (law, plant) = match ap {
         None => {
-            let law =
-                ControlLaw::new(arch).with_deriv_filter(args.lp.deriv_filter).with_context(|| bad("--deriv-filter"))?;
+            let law = paper_law(arch, args.lp.deriv_filter)?;
             (law, plant.clone())
         }
         Some(ap) => {
@@ -167,6 +166,11 @@ pub fn build_problem(
     Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
         .with_context(|| bad(model_path.display()))
+}
+
+/// The paper's law with `--deriv-filter N` (checked: N > 0, finite).
+pub fn paper_law(arch: Arch, deriv_filter: Option<f64>) -> Result<ControlLaw> {
+    ControlLaw::new(arch).with_deriv_filter(deriv_filter).with_context(|| bad("--deriv-filter"))
 }
 
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.
