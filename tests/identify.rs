@@ -58,6 +58,17 @@ fn check(name: &str, f: &Flight) -> (f64, f64, attune::ident::Identification) {
         m.model.delay() * 1e3,
         id.vaf_percent.unwrap()
     );
+    for c in &id.candidates {
+        eprintln!(
+            "  {}/{} J {:.3} crit {:.2} delay {:.2} ms",
+            c.order.poles,
+            c.order.zeros,
+            c.cost,
+            c.criterion,
+            c.model.delay() * 1e3
+        );
+    }
+    eprintln!("  delay range {:?} warnings {:?}", id.delay_range, id.warnings);
     (worst_db, worst_deg, id)
 }
 
@@ -97,10 +108,12 @@ fn the_direct_estimate_is_biased_by_feedback_and_the_instrument_is_not() {
     f.disturbance.0 = 0.08;
     let (u, y, r) = f.fly();
     let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 76.0).unwrap();
-    let (inst, _) = frequency_response(&sig, &SpectraOptions::default()).unwrap();
-    let (direct, m) =
-        frequency_response(&attune::ident::Signals { r: None, ..sig.clone() }, &SpectraOptions::default()).unwrap();
-    assert_eq!(m, Method::Direct);
+    // Ungated, to compare the estimators alone: the gate keeps each point to the one or two
+    // windows the chirp visits it in, and with these gusts its random error at 10-20 rad/s is
+    // 20-60 % (`SpectraOptions::gate`), which would swamp the bias this test measures.
+    let ungated = SpectraOptions { gate: 0.0, ..SpectraOptions::default() };
+    let inst = frequency_response(&sig, &ungated, Method::ClosedLoop).unwrap();
+    let direct = frequency_response(&sig, &ungated, Method::Direct).unwrap();
     let truth = f.logged_response();
     // The bias over 10-60 rad/s, where the disturbance is felt: the mean of the complex
     // relative error (random errors average out, a bias does not).

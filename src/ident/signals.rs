@@ -302,6 +302,55 @@ pub fn uniform(u: &Series, y: &Series, r: Option<&Series>, from: f64, to: f64) -
     Ok((Signals { dt, t0: lo, u: res(&u), y: res(&y), r: r.as_ref().map(res) }, rep))
 }
 
+/// `x` with its Fourier components outside `band` (rad/s) removed (zero phase), after its
+/// linear trend is removed and its ends are tapered (a Tukey window, 10 % each side), so that
+/// the wrap-around of the finite record does not leak low frequencies into the band.
+pub(crate) fn band_limited(x: &[f64], dt: f64, band: (f64, f64)) -> Vec<f64> {
+    let n = x.len();
+    if n < 4 {
+        return x.to_vec();
+    }
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+    let nf = n as f64;
+    let tm = (nf - 1.0) / 2.0;
+    let xm = x.iter().sum::<f64>() / nf;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, &v) in x.iter().enumerate() {
+        sxy += (k as f64 - tm) * (v - xm);
+        sxx += (k as f64 - tm).powi(2);
+    }
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let edge = (0.1 * nf).max(1.0);
+    let mut buf: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let kk = k as f64;
+            let w = if kk < edge {
+                0.5 - 0.5 * (std::f64::consts::PI * kk / edge).cos()
+            } else if kk > nf - 1.0 - edge {
+                0.5 - 0.5 * (std::f64::consts::PI * (nf - 1.0 - kk) / edge).cos()
+            } else {
+                1.0
+            };
+            (v - xm - b * (kk - tm)) * w
+        })
+        .collect();
+    let mut spec = fwd.make_output_vec();
+    fwd.process(&mut buf, &mut spec).expect("lengths from the plan");
+    let dw = 2.0 * std::f64::consts::PI / (n as f64 * dt);
+    for (k, c) in spec.iter_mut().enumerate() {
+        let w = k as f64 * dw;
+        if w < band.0 || w > band.1 {
+            *c = crate::linalg::C64::new(0.0, 0.0);
+        }
+    }
+    let mut out = inv.make_output_vec();
+    inv.process(&mut spec, &mut out).expect("lengths from the plan");
+    out.iter().map(|v| v / n as f64).collect()
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

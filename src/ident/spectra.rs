@@ -7,11 +7,15 @@
 //! the longest window also below that, down to two cycles) are combined with inverse-variance weights from the random error
 //! `ε ≈ √(1 − γ²)/(|γ| √(2 n_d))` (Bendat & Piersol; `n_d` the number of averages).
 //!
-//! With the reference `r` logged, the estimate is `G = Φ_ry/Φ_ru`: `r` is uncorrelated with the
-//! disturbances that feedback mixes into `u`, so the estimate is unbiased where `r` excites the
-//! loop. Without `r` it is the direct `G = Φ_uy/Φ_uu`, biased towards `−1/C` wherever the
-//! disturbances dominate. The coherence reported with the instrumental estimate is the smaller
-//! of `γ²_ru` and `γ²_ry`.
+//! The estimator is chosen by the caller ([`Method`]): with an exogenous instrument `i` (the rate
+//! setpoint for a setpoint sweep, or a logged injection signal) `G = Φ_iy/Φ_iu`, unbiased where
+//! `i` excites the loop, because `i` is uncorrelated with the disturbances that feedback mixes
+//! into `u`; for a sweep added to the command, the direct `G = Φ_uy/Φ_uu`, consistent where the
+//! injection dominates `u` and biased towards `−1/C` where the disturbances do. The coherence
+//! reported with the instrumental estimate is the smaller of `γ²_iu` and `γ²_iy`.
+//!
+//! Each point is gated in time to the windows that the excitation dominates
+//! ([`SpectraOptions::gate`]), so a chirp's estimate at ω comes from when the chirp was near ω.
 
 use super::signals::Signals;
 use crate::error::{Error, Result};
@@ -37,6 +41,11 @@ pub struct FrdPoint {
     /// crossover); a reference that is only the attitude loop's feedback, `r = −K̃_R y/s`, is
     /// `(K̃_R/ω)²`, far below 1 in the band.
     pub reference_ratio: f64,
+    /// The gate's contrast: the instrument's power in the window in which it peaks at ω over its
+    /// median over the windows (the largest over the window lengths). A sweep that visits ω
+    /// stands out of the feedback-driven windows by far more than [`VISIT_CONTRAST`]; a
+    /// broadband excitation that is always on (a multisine), or none at all, does not.
+    pub contrast: f64,
 }
 
 /// Options of [`frequency_response`].
@@ -48,22 +57,41 @@ pub struct SpectraOptions {
     pub omega_range: (f64, f64),
     /// Points per decade of the output grid.
     pub per_decade: usize,
+    /// The gate: at each point, a window is used only when the instrument's power there is at
+    /// least this share of the largest over the windows, and the window lengths in which a
+    /// sweep's visit does not stand out ([`VISIT_CONTRAST`]) are left out where another length
+    /// shows it (0 uses every window of every length). The gate keeps
+    /// the estimate to when the sweep drives it, at the price of averages: a chirp's visit to a
+    /// point fills one or two windows, so where strong disturbances share those windows the
+    /// gated estimate is noisier than an ungated one (whose other windows, with little
+    /// instrument power, add little but averages).
+    pub gate: f64,
 }
 
 impl Default for SpectraOptions {
     fn default() -> Self {
         // 40 points per decade: 20 smeared a lightly damped frame mode (ζ 0.1) by up to 26°.
-        SpectraOptions { windows_s: vec![25.0, 12.0, 6.0, 3.0, 1.5, 0.75], omega_range: (0.5, 150.0), per_decade: 40 }
+        // A gate of 0.1 (10 dB below the window in which the sweep is at the point) keeps the
+        // windows of a multisine (all alike) and drops a chirp's windows elsewhere.
+        SpectraOptions {
+            windows_s: vec![25.0, 12.0, 6.0, 3.0, 1.5, 0.75],
+            omega_range: (0.5, 150.0),
+            per_decade: 40,
+            gate: 0.1,
+        }
     }
 }
 
 /// The estimator used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
-    /// `Φ_ry/Φ_ru` with the logged reference.
+    /// `Φ_ry/Φ_ru` with the logged rate setpoint as the instrument: a sweep on the setpoint.
     ClosedLoop,
-    /// `Φ_uy/Φ_uu` without it (biased under feedback).
+    /// `Φ_uy/Φ_uu`: consistent where an injection into the command dominates `u`, biased
+    /// towards `−1/C` where the loop's own disturbances do.
     Direct,
+    /// `Φ_dy/Φ_du` with the logged injection signal `d` as the instrument.
+    Injection,
 }
 
 impl Method {
@@ -72,20 +100,21 @@ impl Method {
         match self {
             Method::ClosedLoop => "closed-loop",
             Method::Direct => "direct",
+            Method::Injection => "injection",
         }
     }
 }
 
-/// Averaged spectra of one window length at its bins: `[S_xx, S_yy, S_xy]` for the pairs used.
+/// Per-window products of one window length at its bins up to `bins`: the instrument's power
+/// per window (for the gate) and the sums that the estimates need.
 struct Welch {
     df: f64,
-    n_avg: usize,
-    s_uu: Vec<f64>,
-    s_yy: Vec<f64>,
-    s_rr: Vec<f64>,
-    s_uy: Vec<C64>,
-    s_ru: Vec<C64>,
-    s_ry: Vec<C64>,
+    bins: usize,
+    /// Per window, per bin: `[|X_u|², |X_y|², |X_i|²]` and `[X_u* X_y, X_i* X_u, X_i* X_y]`
+    /// (`i` the instrument when it is not `u`).
+    pow: Vec<[f64; 3]>,
+    cross: Vec<[C64; 3]>,
+    n_win: usize,
 }
 
 fn detrended_window(x: &[f64], w: &[f64], out: &mut [f64]) {
@@ -104,52 +133,65 @@ fn detrended_window(x: &[f64], w: &[f64], out: &mut [f64]) {
     }
 }
 
-fn welch(sig: &Signals, n: usize, planner: &mut RealFftPlanner<f64>) -> Welch {
+fn welch(sig: &Signals, n: usize, top: f64, planner: &mut RealFftPlanner<f64>) -> Welch {
     let fft = planner.plan_fft_forward(n);
     let hann: Vec<f64> = (0..n).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).cos()).collect();
-    let bins = n / 2 + 1;
+    let df = 2.0 * std::f64::consts::PI / (n as f64 * sig.dt);
+    let bins = ((top / df).ceil() as usize + 2).min(n / 2 + 1);
     let step = n / 2;
+    let n_win = if sig.len() >= n { (sig.len() - n) / step + 1 } else { 0 };
     let mut acc = Welch {
-        df: 2.0 * std::f64::consts::PI / (n as f64 * sig.dt),
-        n_avg: 0,
-        s_uu: vec![0.0; bins],
-        s_yy: vec![0.0; bins],
-        s_rr: vec![0.0; bins],
-        s_uy: vec![C64::new(0.0, 0.0); bins],
-        s_ru: vec![C64::new(0.0, 0.0); bins],
-        s_ry: vec![C64::new(0.0, 0.0); bins],
+        df,
+        bins,
+        pow: vec![[0.0; 3]; n_win * bins],
+        cross: vec![[C64::new(0.0, 0.0); 3]; n_win * bins],
+        n_win,
     };
     let mut buf = vec![0.0; n];
-    let spec = |x: &[f64], buf: &mut Vec<f64>| -> Vec<C64> {
+    let mut out = fft.make_output_vec();
+    let mut spec = |x: &[f64], buf: &mut Vec<f64>| -> Vec<C64> {
         detrended_window(x, &hann, buf);
-        let mut out = fft.make_output_vec();
         fft.process(buf, &mut out).expect("lengths from the plan");
-        out
+        out[..bins].to_vec()
     };
-    let mut start = 0;
-    while start + n <= sig.len() {
+    for wi in 0..n_win {
+        let start = wi * step;
         let xu = spec(&sig.u[start..start + n], &mut buf);
         let xy = spec(&sig.y[start..start + n], &mut buf);
         let xr = sig.r.as_ref().map(|r| spec(&r[start..start + n], &mut buf));
         for k in 0..bins {
-            acc.s_uu[k] += xu[k].norm_sqr();
-            acc.s_yy[k] += xy[k].norm_sqr();
-            acc.s_uy[k] += xu[k].conj() * xy[k];
+            let j = wi * bins + k;
+            let (u, y) = (xu[k], xy[k]);
+            acc.pow[j][0] = u.norm_sqr();
+            acc.pow[j][1] = y.norm_sqr();
+            acc.cross[j][0] = u.conj() * y;
             if let Some(xr) = &xr {
-                acc.s_rr[k] += xr[k].norm_sqr();
-                acc.s_ru[k] += xr[k].conj() * xu[k];
-                acc.s_ry[k] += xr[k].conj() * xy[k];
+                let r = xr[k];
+                acc.pow[j][2] = r.norm_sqr();
+                acc.cross[j][1] = r.conj() * u;
+                acc.cross[j][2] = r.conj() * y;
             }
         }
-        acc.n_avg += 1;
-        start += step;
     }
     acc
 }
 
-/// The composite frequency response of `sig` (with `r` when it has one).
-pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<FrdPoint>, Method)> {
-    let method = if sig.r.is_some() { Method::ClosedLoop } else { Method::Direct };
+/// The composite frequency response of `sig` by `method` (`ClosedLoop` and `Injection` use
+/// `sig.r` as the instrument, `Direct` uses `u`).
+///
+/// Only the windows that the excitation dominates enter each point: per window length and
+/// output point, a window is used when the instrument's power in that point's bins is at least
+/// [`SpectraOptions::gate`] times the largest over the windows. A chirp visits one frequency at a
+/// time; the windows in which it is elsewhere carry only what the loop's feedback puts there,
+/// which biases the estimate toward `−1/C` with a high coherence.
+pub fn frequency_response(sig: &Signals, opts: &SpectraOptions, method: Method) -> Result<Vec<FrdPoint>> {
+    let instrumental = method != Method::Direct;
+    if instrumental && sig.r.is_none() {
+        return Err(Error::InvalidArgument(format!("the {} estimate needs an instrument signal", method.name())));
+    }
+    if !(opts.gate >= 0.0 && opts.gate < 1.0) {
+        return Err(Error::InvalidArgument(format!("the gate {} must be in [0, 1)", opts.gate)));
+    }
     let nyq = std::f64::consts::PI / sig.dt;
     let (lo, hi) = (opts.omega_range.0, opts.omega_range.1.min(nyq / 3.0));
     if !(lo > 0.0 && hi > lo) {
@@ -158,13 +200,14 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
             nyq / 3.0
         )));
     }
+    let ratio = 10f64.powf(1.0 / opts.per_decade as f64);
     let mut planner = RealFftPlanner::<f64>::new();
     let mut windows: Vec<Welch> = Vec::new();
     for &tw in &opts.windows_s {
         let n = ((tw / sig.dt).round() as usize).max(16);
         // At least three averages with 50 % overlap.
         if 2 * n <= sig.len() {
-            windows.push(welch(sig, n, &mut planner));
+            windows.push(welch(sig, n, hi * ratio, &mut planner));
         }
     }
     if windows.is_empty() {
@@ -175,13 +218,16 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
         )));
     }
     let m = ((hi / lo).log10() * opts.per_decade as f64).floor() as usize + 1;
-    let ratio = 10f64.powf(1.0 / opts.per_decade as f64);
+    let ii = if instrumental { 2 } else { 0 };
     let mut out = Vec::new();
+    let mut cell_power: Vec<f64> = Vec::new();
+    let mut sorted: Vec<f64> = Vec::new();
     for i in 0..m {
         let w = lo * ratio.powi(i as i32);
         let (wa, wb) = (w / ratio.sqrt(), w * ratio.sqrt());
-        let (mut num, mut den) = (C64::new(0.0, 0.0), 0.0);
-        let mut best: Option<(f64, f64, f64, f64)> = None; // (random error, coherence, excitation, ratio)
+        // Per window length that resolves ω: (estimate, coherence, random error, weight,
+        // excitation, reference ratio, the gate's contrast).
+        let mut cands: Vec<(C64, f64, f64, f64, f64, f64)> = Vec::new();
         for (iw, wl) in windows.iter().enumerate() {
             // A window resolves ω when its bins are 1/16 of ω apart or closer (the longest window
             // covers the lowest frequencies with two cycles): coarser bins smear a lightly
@@ -190,46 +236,90 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
                 continue;
             }
             let ka = ((wa / wl.df).ceil() as usize).max(1);
-            let kb = ((wb / wl.df).floor() as usize).min(wl.s_uu.len() - 1);
+            let kb = ((wb / wl.df).floor() as usize).min(wl.bins - 1);
             let (ka, kb) = if ka > kb {
                 let k = (w / wl.df).round() as usize;
                 (k, k)
             } else {
                 (ka, kb)
             };
-            if kb >= wl.s_uu.len() || ka == 0 {
+            if kb >= wl.bins || ka == 0 {
                 continue;
             }
-            let sum = |v: &[f64]| v[ka..=kb].iter().sum::<f64>();
-            let sumc = |v: &[C64]| v[ka..=kb].iter().sum::<C64>();
-            let nd = (wl.n_avg * (kb - ka + 1)) as f64;
-            // Power spectral density scale of this window: Σ|X|²·dt/(n_avg·n·bins·Σw²/n).
+            // The gate: the instrument's power in this point's bins, per window.
+            cell_power.clear();
+            cell_power.extend((0..wl.n_win).map(|wi| (ka..=kb).map(|k| wl.pow[wi * wl.bins + k][ii]).sum::<f64>()));
+            let peak = cell_power.iter().cloned().fold(0.0, f64::max);
+            if !(peak > 0.0) {
+                continue;
+            }
+            sorted.clear();
+            sorted.extend_from_slice(&cell_power);
+            let mid = sorted.len() / 2;
+            let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
+            // Too few windows make the median no measure of the feedback's level.
+            let contrast = if wl.n_win < MIN_CONTRAST_WINDOWS {
+                f64::NAN
+            } else if median > 0.0 {
+                peak / median
+            } else {
+                f64::INFINITY
+            };
+            let (mut p, mut c) = ([0.0; 3], [C64::new(0.0, 0.0); 3]);
+            let mut used = 0usize;
+            for (wi, &cp) in cell_power.iter().enumerate() {
+                if cp < opts.gate * peak {
+                    continue;
+                }
+                used += 1;
+                for k in ka..=kb {
+                    let j = wi * wl.bins + k;
+                    for q in 0..3 {
+                        p[q] += wl.pow[j][q];
+                        c[q] += wl.cross[j][q];
+                    }
+                }
+            }
+            let nd = (used * (kb - ka + 1)) as f64;
+            if nd < MIN_AVERAGES {
+                continue;
+            }
+            // Power spectral density scale of this window: Σ|X|²·dt/(n_avg·n·Σw²/n).
             let nw = (2.0 * std::f64::consts::PI / (wl.df * sig.dt)).round();
-            let psd = |x: f64| x * sig.dt / ((wl.n_avg * (kb - ka + 1)) as f64 * 0.375 * nw);
-            let (g, coh, exc, ratio) = match method {
-                Method::ClosedLoop => {
-                    let (srr, suu, syy) = (sum(&wl.s_rr), sum(&wl.s_uu), sum(&wl.s_yy));
-                    let (sru, sry) = (sumc(&wl.s_ru), sumc(&wl.s_ry));
-                    if sru.norm() == 0.0 {
-                        continue;
-                    }
-                    let c_ru = sru.norm_sqr() / (srr * suu);
-                    let c_ry = sry.norm_sqr() / (srr * syy);
-                    (sry / sru, c_ru.min(c_ry), w * psd(srr), srr / syy.max(1e-300))
+            let psd = |x: f64| x * sig.dt / (nd * 0.375 * nw);
+            let [suu, syy, sii] = p;
+            let [suy, siu, siy] = c;
+            let (g, coh, exc, ratio) = if instrumental {
+                if siu.norm() == 0.0 {
+                    continue;
                 }
-                Method::Direct => {
-                    let (suu, syy, suy) = (sum(&wl.s_uu), sum(&wl.s_yy), sumc(&wl.s_uy));
-                    if suu == 0.0 {
-                        continue;
-                    }
-                    (suy / suu, suy.norm_sqr() / (suu * syy), w * psd(suu), f64::INFINITY)
+                let c_iu = siu.norm_sqr() / (sii * suu);
+                let c_iy = siy.norm_sqr() / (sii * syy);
+                (siy / siu, c_iu.min(c_iy), w * psd(sii), sii / syy.max(1e-300))
+            } else {
+                if suu == 0.0 {
+                    continue;
                 }
+                (suy / suu, suy.norm_sqr() / (suu * syy), w * psd(suu), f64::INFINITY)
             };
             if !(g.re.is_finite() && g.im.is_finite() && coh.is_finite()) {
                 continue;
             }
             let coh = coh.clamp(1e-12, 1.0);
             let eps = ((1.0 - coh).max(0.0).sqrt() / (coh.sqrt() * (2.0 * nd).sqrt())).max(1e-6);
+            cands.push((g, coh, eps, exc, ratio, contrast));
+        }
+        // A sweep that visits ω stands out of the windows in which it is elsewhere; a window
+        // length in which it does not (its windows too long for the sweep's dwell there) is
+        // diluted by the feedback, and is left out when another length resolves the visit.
+        let contrast = cands.iter().map(|c| c.5).filter(|c| !c.is_nan()).fold(0.0, f64::max);
+        let sweep = opts.gate > 0.0 && contrast >= VISIT_CONTRAST;
+        let (mut num, mut den) = (C64::new(0.0, 0.0), 0.0);
+        let mut best: Option<(f64, f64, f64, f64)> = None; // (random error, coherence, excitation, ratio)
+        for &(g, coh, eps, exc, ratio, cst) in &cands {
+            if sweep && !(cst >= VISIT_CONTRAST) {
+                continue;
+            }
             let wgt = 1.0 / (eps * eps);
             num += g * wgt;
             den += wgt;
@@ -245,14 +335,29 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions) -> Result<(Vec<F
                 random_error: eps,
                 excitation: exc,
                 reference_ratio: ratio,
+                contrast,
             });
         }
     }
     if out.len() < 5 {
         return Err(Error::InvalidArgument("fewer than five frequencies could be estimated".into()));
     }
-    Ok((out, method))
+    Ok(out)
 }
+
+/// The contrast ([`FrdPoint::contrast`]) that marks a point a sweep visited (15 dB): noise alone
+/// reaches about 8 (a window's power at one bin is exponentially distributed, and the largest
+/// of a hundred such windows is about 5 times their mean).
+pub const VISIT_CONTRAST: f64 = 30.0;
+
+/// The fewest windows whose median power measures the feedback's level for the contrast.
+pub const MIN_CONTRAST_WINDOWS: usize = 10;
+
+/// The fewest averages (windows × bins) behind a point: with one the coherence is 1 whatever
+/// the data (`E[γ̂²] ≈ γ² + (1 − γ²)/n_d`). A chirp's visit to a point fills one or two short
+/// windows, so two it is: there the contrast, not the coherence, says how far the sweep
+/// stands above the feedback.
+pub const MIN_AVERAGES: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {
@@ -272,8 +377,7 @@ mod tests {
             y[k] = a * y[k - 1] + (1.0 - a) * u[k - 1];
         }
         let sig = Signals { dt, t0: 0.0, u, y, r: None };
-        let (pts, m) = frequency_response(&sig, &SpectraOptions::default()).unwrap();
-        assert_eq!(m, Method::Direct);
+        let pts = frequency_response(&sig, &SpectraOptions::default(), Method::Direct).unwrap();
         for p in pts.iter().filter(|p| p.omega > 1.0 && p.omega < 100.0) {
             // The ZOH-exact response of the discretised filter, delay half a sample.
             let z = C64::from_polar(1.0, p.omega * dt);

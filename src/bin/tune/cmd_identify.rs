@@ -168,13 +168,9 @@ pub fn run(c: Config) -> Result<Exit> {
     let id = identify(&sig, &opts).with_context(|| bad(a.log.display()))?;
     warnings.extend(id.warnings.iter().cloned());
     let seconds = t0.elapsed().as_secs_f64();
-    let verdict = match (&id.unsupported, &id.model) {
-        (Some(u), _) => format!("not identifiable: {}", u.message()),
-        (None, Some(_)) if id.method == attune::ident::Method::Direct => {
-            "unverified: direct estimate without a reference".into()
-        }
-        (None, Some(_)) => "identified".into(),
-        (None, None) => "not identifiable".into(),
+    let verdict = match &id.unsupported {
+        Some(u) => format!("not identifiable: {}", u.message()),
+        None => id.verdict.text(),
     };
     let status = if id.model.is_some() { Exit::Ok } else { Exit::Infeasible };
     if let Some(m) = &id.model {
@@ -198,8 +194,12 @@ pub fn run(c: Config) -> Result<Exit> {
                 "band_rad_s": id.band.map(|b| [b.0, b.1]),
                 "sample_rate_hz": 1.0 / sig.dt,
                 "segment_s": [rep.span.0, rep.span.1],
-                "holdout_s": [id.holdout_s.0, id.holdout_s.1],
+                "holdout_s": id.holdout_s.map(|h| [h.0, h.1]),
                 "method": id.method.name(),
+                "method_reason": id.method_reason,
+                "excitation_entry": id.entry.map(|e| e.entry.name()),
+                "setpoint_feedback_share": id.entry.map(|e| e.feedback_share),
+                "delay_range_s": id.delay_range.map(|d| [d.0, d.1]),
                 "coherence_min": id.coherence_min,
                 "fit_cost": m.map(|m| m.cost),
                 "vaf_percent": id.vaf_percent,
@@ -246,16 +246,14 @@ fn text(
     for (k, v) in &src.signals {
         s += &format!("signal     {k} = {v}\n");
     }
-    s += &format!(
-        "segment    {}-{} s at {} Hz; the last {} s ({}-{} s) held out for validation\n",
-        num(rep.span.0, 5),
-        num(rep.span.1, 5),
-        num(1.0 / sig.dt, 4),
-        num(id.holdout_s.1 - id.holdout_s.0, 3),
-        num(id.holdout_s.0, 5),
-        num(id.holdout_s.1, 5)
-    );
-    s += &format!("method     {} ({} frequency points)\n", id.method.name(), id.frd.len());
+    s += &format!("segment    {}-{} s at {} Hz", num(rep.span.0, 5), num(rep.span.1, 5), num(1.0 / sig.dt, 4));
+    s += &match id.holdout_s {
+        Some(h) => {
+            format!("; the last {} s ({}-{} s) held out for validation\n", num(h.1 - h.0, 3), num(h.0, 5), num(h.1, 5))
+        }
+        None => "; nothing held out (see the verdict)\n".into(),
+    };
+    s += &format!("method     {} ({} frequency points): {}\n", id.method.name(), id.frd.len(), id.method_reason);
     if let Some(b) = id.band {
         s += &format!(
             "band       {}-{} rad/s, coherence >= {}\n",
@@ -275,9 +273,10 @@ fn text(
             num(m.model.delay() * 1e3, 4)
         );
         s += &format!(
-            "fit        J = {} (CIFER cost; below 100 is good); VAF {}% on the held-out segment\n",
+            "fit        J = {} (CIFER cost; below 100 is good); VAF {}% {}\n",
             num(m.cost, 4),
-            id.vaf_percent.map_or("-".into(), |v| num(v, 3))
+            id.vaf_percent.map_or("-".into(), |v| num(v, 3)),
+            if id.holdout_s.is_some() { "on the held-out segment" } else { "in-sample (not a validation)" }
         );
         let others: Vec<String> = id
             .candidates
