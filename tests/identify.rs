@@ -494,3 +494,123 @@ fn the_independent_simulator_s_flights_are_identified_within_1_db_5_deg_and_1_ms
         }
     }
 }
+
+#[test]
+fn a_torque_side_sweep_is_found_at_the_command_and_identified_by_the_direct_estimate() {
+    // The chirp and the doublets added to the torque command; the rate setpoint is only the
+    // attitude loop's feedback, which the setpoint instrument would take for a sweep.
+    let mut f = Flight::reference();
+    f.torque_sweep = Some(0.1);
+    // Sharper doublets (50 ms, twice the chirp's amplitude): the band starts at the loop's
+    // crossover, where 150 ms doublets carry too little power to validate.
+    f.doublets = (6.0, 0.05);
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(id.unsupported.is_none(), "{:?}", id.unsupported);
+    assert_eq!(id.method, Method::Direct, "{}", id.method_reason);
+    let e = id.entry.unwrap();
+    assert_eq!(e.entry, attune::ident::Entry::Command);
+    assert!(e.feedback_share > 0.9, "{e:?}");
+    let m = id.model.as_ref().unwrap();
+    let truth = f.logged_response();
+    let (lo, hi) = id.band.unwrap();
+    // Where the loop gain is high the loop cancels a torque injection (u ≈ S·d) and the
+    // disturbance it fights dominates u: this loop's band starts near its crossover, 20-40
+    // rad/s, and below it the estimate is −1/C, which the band test leaves out.
+    assert!(lo <= 40.0 && hi >= 100.0, "band {lo}-{hi}");
+    for w in attune::lti::log_grid(lo, 100.0, 100) {
+        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
+        assert!(
+            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
+            "ω {w}: {} dB, {}°",
+            db(a) - db(b),
+            phase_err(a, b)
+        );
+    }
+    assert!((m.model.delay() - equivalent_delay(&f)).abs() < 1e-3, "delay {}", m.model.delay());
+    // The doublets after the sweep are excited and held out: the verdict is earned.
+    assert!(id.holdout_s.is_some(), "{:?}", id.verdict);
+    assert_eq!(id.verdict, attune::ident::Verdict::Identified, "VAF {:?}", id.vaf_percent);
+    // The same flight with the setpoint sweep: the setpoint is the instrument.
+    let (u, y, r) = Flight::reference().fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let e = attune::ident::entry::entry(&sig).unwrap();
+    assert_eq!(e.entry, attune::ident::Entry::Setpoint, "{e:?}");
+    assert!(e.feedback_share < 0.5, "{e:?}");
+}
+
+#[test]
+fn a_sweep_with_a_trailing_hover_only_is_never_identified() {
+    // No doublets: the record's last 20 % is the chirp's top and a hover.
+    let mut f = Flight::reference();
+    f.doublets.0 = 0.0;
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(id.model.is_some());
+    assert!(id.holdout_s.is_none());
+    match &id.verdict {
+        attune::ident::Verdict::Unverified(why) => assert!(why.contains("trailing hover"), "{why}"),
+        v => panic!("{v:?}"),
+    }
+}
+
+#[test]
+fn inputs_that_are_not_what_they_claim_are_refused_and_outputs_are_all_or_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (u, y, r) = Flight::reference().fly();
+    let run =
+        |args: &[&str], csv: &std::path::Path| common::tune().arg("identify").arg(csv).args(args).output().unwrap();
+    // u and y the same signal: bad input, not a model with a resonance above Nyquist.
+    let same = dir.path().join("same.csv");
+    write_csv(&same, "time_s,u,y,r", &u, &u, &r);
+    let out = run(&["--axis", "pitch"], &same);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("same signal"));
+    // Data scaled by 1e200: bad input, not "too little excitation".
+    let big = |s: &attune::ident::Series| attune::ident::Series {
+        t: s.t.clone(),
+        v: s.v.iter().map(|v| v * 1e200).collect(),
+    };
+    let scaled = dir.path().join("scaled.csv");
+    write_csv(&scaled, "time_s,u,y,r", &big(&u), &big(&y), &big(&r));
+    let out = run(&["--axis", "pitch"], &scaled);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    // NaN in the time column: bad input naming the line.
+    let nan = dir.path().join("nan.csv");
+    std::fs::write(&nan, "time_s,u,y\n0,0,0\nNaN,0.1,0.2\n0.002,0,0\n").unwrap();
+    let out = run(&["--axis", "pitch"], &nan);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 3"), "{}", String::from_utf8_lossy(&out.stderr));
+    // --from/--to count from the first sample, as for ULog: the same flight stamped from
+    // t = 1000 s identifies with the same segment.
+    let shift = |s: &attune::ident::Series| attune::ident::Series {
+        t: s.t.iter().map(|t| t + 1000.0).collect(),
+        v: s.v.clone(),
+    };
+    let late = dir.path().join("late.csv");
+    write_csv(&late, "time_s,u,y,r", &shift(&u), &shift(&y), &shift(&r));
+    // -o - writes the model to standard output (the report goes to standard error).
+    let out = run(&["--axis", "pitch", "--from", "4", "--to", "96", "-o", "-"], &late);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let model: toml::Value = toml::from_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
+    assert!(model.get("tf").is_some());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("verdict"));
+    // A failing output leaves none behind.
+    let m = dir.path().join("m.toml");
+    let out = common::tune()
+        .arg("identify")
+        .arg(&late)
+        .args(["--axis", "pitch", "--from", "4", "--to", "96", "--frd", "/dev/full", "-o"])
+        .arg(&m)
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0));
+    assert!(!m.exists(), "the model was written though --frd failed");
+    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .ends_with(".tmp")));
+}

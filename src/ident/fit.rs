@@ -462,6 +462,7 @@ mod tests {
                 random_error: 0.01,
                 excitation: 1.0,
                 reference_ratio: 1.0,
+                contrast: 1.0,
             })
             .collect()
     }

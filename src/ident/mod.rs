@@ -441,7 +441,9 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     // The hold-out: the record's last part, if it is excited and the rest still covers the band.
     let split = ((1.0 - HOLDOUT) * n as f64).round() as usize;
     let (fit_part, hold) = (sig.slice(0, split), sig.slice(split, n));
-    let mut held: Option<(Vec<FrdPoint>, (f64, f64), Vec<String>)> = None;
+    // The fit part's response, band and warnings, when the hold-out is accepted.
+    type Held = (Vec<FrdPoint>, (f64, f64), Vec<String>);
+    let mut held: Option<Held> = None;
     let mut no_holdout = String::new();
     let p_hold = in_band_power(&hold, method, band_all);
     let p_fit = in_band_power(&fit_part, method, band_all);
@@ -483,15 +485,15 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             }
         }
     }
-    let (frd, band, fit_sig, val_sig) = match held {
+    let (frd, band, val_sig) = match held {
         Some((f, b, w)) => {
             out.warnings.extend(w);
             out.holdout_s = Some((hold.t0, hold.t0 + hold.duration()));
-            (f, b, &fit_part, &hold)
+            (f, b, &hold)
         }
         None => {
             out.warnings.extend(band_warnings);
-            (frd_all, band_all, sig, sig)
+            (frd_all, band_all, sig)
         }
     };
     out.frd = frd;
@@ -507,7 +509,6 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             crate::fmt_short(band.0, 3)
         ));
     }
-    let _ = fit_sig;
     out.band = Some(band);
     out.coherence_min = out
         .frd

@@ -1,5 +1,5 @@
 //! A closed-loop flight-data generator: one axis of a PX4-like discrete cascade flying a
-//! logarithmic chirp on the rate setpoint, with a coloured disturbance torque, gyro noise and
+//! logarithmic chirp on the rate setpoint (or added to the torque command), with a coloured disturbance torque, gyro noise and
 //! timestamp jitter. Built on the library's own simulation (`attune::sim::plant::AxisDynamics`,
 //! exact zero-order-hold steps with the delay). Seeded: the same config gives the same bits.
 
@@ -39,6 +39,10 @@ pub struct Flight {
     pub gyro_noise: f64,
     /// Timestamp jitter (s, ±uniform).
     pub jitter: f64,
+    /// `Some(a)`: the chirp and the doublets are added to the torque command with amplitude `a`
+    /// (normalised torque), as on-board system-identification modes inject them, and the rate
+    /// setpoint carries only the attitude loop's feedback.
+    pub torque_sweep: Option<f64>,
     pub seed: u64,
 }
 
@@ -61,6 +65,7 @@ impl Flight {
             disturbance: (0.02, 2.0),
             gyro_noise: 0.01,
             jitter: 20e-6,
+            torque_sweep: None,
             seed: 1,
         }
     }
@@ -93,6 +98,7 @@ impl Flight {
         let ad = (-2.0 * std::f64::consts::PI * self.disturbance.1 * h).exp();
         let [kp, ki, kd, kr] = self.gains;
         let (mut theta, mut integ, mut dfilt, mut prev_wf, mut dist, mut r_att) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut sweep_now = 0.0;
         let n = (self.duration * self.rate_hz) as usize;
         let (mut u_log, mut y_log, mut r_log) = (Series::default(), Series::default(), Series::default());
         let (amp, f0, f1, len) = self.chirp;
@@ -125,7 +131,10 @@ impl Flight {
                 } else {
                     0.0
                 };
-                r_att += sweep;
+                sweep_now = sweep;
+                if self.torque_sweep.is_none() {
+                    r_att += sweep;
+                }
                 r_log.t.push(t + 30e-6 + self.jitter * rng.random_range(-1.0..1.0));
                 r_log.v.push(r_att);
             }
@@ -133,7 +142,8 @@ impl Flight {
             let e = r_att - wf;
             dfilt += alpha * ((wf - prev_wf) / h - dfilt);
             prev_wf = wf;
-            let u = kp * e + integ - kd * dfilt;
+            let injected = self.torque_sweep.map_or(0.0, |a| a * sweep_now / self.chirp.0.max(1e-300));
+            let u = kp * e + integ - kd * dfilt + injected;
             integ += ki * e * h;
             let stamp = t + self.jitter * rng.random_range(-1.0..1.0);
             u_log.t.push(stamp);

@@ -4,12 +4,11 @@ use crate::cli::{Format, IdentifyArgs};
 use crate::exit::{bad, bad_input, Exit};
 use crate::flight_log::{read_csv, read_ulog, Source};
 use crate::fmt::num;
-use crate::io::write_atomic;
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::ident::{identify, uniform, DelaySpec, Identification, IdentifyOptions, Order};
 use serde_json::json;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 fn parse_band(s: &str) -> Result<(f64, f64)> {
@@ -63,7 +62,8 @@ pub struct Config<'a> {
 
 /// Validates the arguments of `tune identify` (the log is only opened to read its magic bytes).
 pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
-    let outputs: Vec<&Path> = [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().collect();
+    let outputs: Vec<&Path> =
+        [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().filter(|p| *p != Path::new("-")).collect();
     crate::io::check_outputs(&outputs, a.plot.as_deref().map(|d| (d, &FIGURES[..])), &[a.log.as_path()])?;
     let band = a.band.as_deref().map(parse_band).transpose()?;
     let order = parse_order(&a.order)?;
@@ -92,7 +92,7 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
     if is_ulog && a.columns.is_some() {
         return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
     }
-    let opts = IdentifyOptions { band, order, delay, ..IdentifyOptions::default() };
+    let opts = IdentifyOptions { band, order, delay, excitation: a.excitation.into(), ..IdentifyOptions::default() };
     Ok(Config { a, axis: a.axis.into(), opts, is_ulog })
 }
 
@@ -173,15 +173,32 @@ pub fn run(c: Config) -> Result<Exit> {
         None => id.verdict.text(),
     };
     let status = if id.model.is_some() { Exit::Ok } else { Exit::Infeasible };
+    // Every output of the run together, or none (a failing --frd leaves no model behind).
+    let to_stdout = a.output.as_deref() == Some(Path::new("-"));
+    let mut model_text = None;
     if let Some(m) = &id.model {
+        let mut outputs = Vec::new();
         if let Some(dir) = &a.plot {
-            write_plots(dir, &id, &a.log, axis)?;
+            outputs.extend(plot_files(dir, &id, &a.log, axis)?);
         }
         if let Some(p) = &a.output {
-            write_atomic(p, model_file(a, &id, m, &sig, &src, &verdict, &warnings).as_bytes())?;
+            let text = model_file(a, &id, m, &sig, &src, &verdict, &warnings);
+            if to_stdout {
+                model_text = Some(text);
+            } else {
+                outputs.push((p.clone(), text.into_bytes()));
+            }
         }
         if let Some(p) = &a.frd {
-            write_atomic(p, frd_csv(&id).as_bytes())?;
+            outputs.push((p.clone(), frd_csv(&id).into_bytes()));
+        }
+        crate::io::write_all_atomic(&outputs)?;
+        if let Some(dir) = &a.plot {
+            eprintln!(
+                "wrote {} to {}",
+                if id.validation.is_empty() { "bode.svg" } else { "bode.svg, validation.svg" },
+                dir.display()
+            );
         }
     }
     let out = match a.format {
@@ -217,7 +234,15 @@ pub fn run(c: Config) -> Result<Exit> {
         }
         Format::Text => text(a, &id, &sig, &rep, &src, &verdict, &warnings, &notes, seconds),
     };
-    crate::io::emit(None, &out)?;
+    match model_text {
+        // `-o -`: the model on standard output, the report on standard error.
+        Some(text) => {
+            crate::io::emit(None, &text)?;
+            eprint!("{out}");
+        }
+        None if to_stdout && id.model.is_none() => eprint!("{out}"),
+        None => crate::io::emit(None, &out)?,
+    }
     if let Some(u) = &id.unsupported {
         eprintln!("error: {}: {}", a.log.display(), u.message());
         for p in [a.output.as_deref(), a.frd.as_deref(), a.plot.as_deref()].into_iter().flatten() {
@@ -367,19 +392,19 @@ fn frd_csv(id: &Identification) -> String {
     s
 }
 
-fn write_plots(dir: &Path, id: &Identification, log: &Path, axis: attune::spec::Axis) -> Result<()> {
+fn plot_files(
+    dir: &Path,
+    id: &Identification,
+    log: &Path,
+    axis: attune::spec::Axis,
+) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let title = format!("{} axis from {}", axis.name(), log.display());
     let mut figures = vec![(FIGURES[0], attune::plot::ident::bode(id, &title))];
     if !id.validation.is_empty() {
-        figures.push((FIGURES[1], attune::plot::ident::validation(id, &format!("{title}: held-out segment"))));
+        let what = if id.holdout_s.is_some() { "held-out segment" } else { "the fitted record (nothing held out)" };
+        figures.push((FIGURES[1], attune::plot::ident::validation(id, &format!("{title}: {what}"))));
     }
-    crate::plots::write_figures(dir, &figures)?;
-    eprintln!(
-        "wrote {} to {}",
-        if id.validation.is_empty() { "bode.svg" } else { "bode.svg, validation.svg" },
-        dir.display()
-    );
-    Ok(())
+    crate::plots::render_figures(dir, &figures)
 }
 
 impl IdentifyArgs {

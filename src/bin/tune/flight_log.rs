@@ -74,7 +74,18 @@ pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, O
             }
         }
     }
-    let t = cols[0].clone();
+    if let Some(k) = cols[0].iter().position(|t| !t.is_finite()) {
+        return Err(bad_input(format!(
+            "{}: line {}: {} `{}` is not a finite time",
+            path.display(),
+            k + 2,
+            names[0].1,
+            cols[0][k]
+        )));
+    }
+    // Log time, as for ULog: seconds from the first sample, which --from/--to count from.
+    let t0 = cols[0].first().copied().unwrap_or(0.0);
+    let t: Vec<f64> = cols[0].iter().map(|t| t - t0).collect();
     let s = |v: &Vec<f64>| Series { t: t.clone(), v: v.clone() };
     let r = idx[3].map(|_| s(&cols[3]));
     let mut signals = vec![("u".to_string(), names[1].1.clone()), ("y".into(), names[2].1.clone())];

@@ -129,6 +129,16 @@ fn write_plots(dir: &Path, designs: &[PlotDesign], req: &Requirement, step: Step
     write_figures(dir, &figures)
 }
 
+/// Each figure rendered to SVG, with its path in `dir` (for a run that writes its outputs
+/// together, [`crate::io::write_all_atomic`]); `dir` is created.
+pub fn render_figures(dir: &Path, figures: &[(&str, Figure)]) -> Result<Vec<(PathBuf, Vec<u8>)>> {
+    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
+    figures
+        .iter()
+        .map(|(name, fig)| Ok((dir.join(name), render_svg(fig).with_context(|| failed(name))?.into_bytes())))
+        .collect()
+}
+
 /// The one figure tail of every subcommand: creates `dir`, renders each figure to SVG and
 /// writes it atomically as `dir/name`; returns the files written.
 pub fn write_figures(dir: &Path, figures: &[(&str, Figure)]) -> Result<Vec<PathBuf>> {

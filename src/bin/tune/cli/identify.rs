@@ -4,6 +4,24 @@ use super::{AxisArg, Format};
 use clap::Args;
 use std::path::PathBuf;
 
+/// `--excitation`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExcitationArg {
+    Auto,
+    Setpoint,
+    Command,
+}
+
+impl From<ExcitationArg> for attune::ident::Excitation {
+    fn from(e: ExcitationArg) -> Self {
+        match e {
+            ExcitationArg::Auto => attune::ident::Excitation::Auto,
+            ExcitationArg::Setpoint => attune::ident::Excitation::Setpoint,
+            ExcitationArg::Command => attune::ident::Excitation::Command,
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct IdentifyArgs {
     /// The flight log: a PX4 ULog (.ulg) or a CSV with a header (time_s,u,y[,r] by default).
@@ -12,10 +30,10 @@ pub struct IdentifyArgs {
     /// The axis to identify.
     #[arg(long, value_enum)]
     pub axis: AxisArg,
-    /// Start of the segment (s, in the log's time).
+    /// Start of the segment: seconds from the log's first sample (ULog and CSV alike).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub from: Option<f64>,
-    /// End of the segment (s).
+    /// End of the segment: seconds from the log's first sample.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub to: Option<f64>,
     /// The fit band LO:HI (rad/s); default: where the coherence is >= 0.6, below Nyquist/3.
@@ -27,10 +45,17 @@ pub struct IdentifyArgs {
     /// Delay: auto (fitted) or a value in seconds.
     #[arg(long, default_value = "auto", value_name = "auto|SECONDS", allow_negative_numbers = true)]
     pub delay: String,
+    /// Where the sweep entered: auto decides from the data (the share of the rate setpoint that is
+    /// the attitude loop's feedback); setpoint uses the logged rate setpoint as the instrument;
+    /// command (a sweep added to the torque command, as system-identification modes inject it)
+    /// uses the direct estimate.
+    #[arg(long, value_enum, default_value_t = ExcitationArg::Auto)]
+    pub excitation: ExcitationArg,
     /// CSV column names: time=..,u=..,y=..,r=.. (defaults time_s, u, y, r).
     #[arg(long, value_name = "time=..,u=..,y=..,r=..")]
     pub columns: Option<String>,
-    /// Write the model file (what `tune` reads).
+    /// Write the model file (what `tune` reads); `-` writes it to standard output, and the report
+    /// then goes to standard error.
     #[arg(short = 'o', long = "output", value_name = "MODEL.toml")]
     pub output: Option<PathBuf>,
     /// Write the measured response as an [frd] CSV (omega_rad_s, mag_db, phase_deg, coherence).
