@@ -341,3 +341,73 @@ fn simulate_in_px4_s_loop_shows_the_rate_limit() {
     let rise = |v: &serde_json::Value| v["axes"]["pitch"]["rise_time_s"].as_f64().unwrap();
     assert!(rise(&tight) > rise(&wide), "a 100 deg/s limit slows a 30 deg doublet");
 }
+
+#[test]
+fn regression_px4_1_16_yaw_torque_filter_is_in_the_loop_and_a_design_without_it_is_unstable() {
+    // Tuned where MC_YAW_TQ_CUTOFF does not exist (1.15), flown on 1.16 with its 2 Hz default:
+    // the pair near 15 rad/s crosses into the right half plane (the file attune used to call
+    // safe).
+    let dir = tempfile::tempdir().unwrap();
+    let g15 = dir.path().join("g15.toml");
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", "data/yaw.toml", "-o"])
+        .arg(&g15)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let (code, v) = tune_json(&[
+        "analyze",
+        "--req",
+        "lbw",
+        "--autopilot",
+        "px4@1.16",
+        "--gains",
+        g15.to_str().unwrap(),
+        "data/yaw.toml",
+    ]);
+    assert_eq!(code, Some(3), "{v}");
+    assert_eq!(v["stable"], false, "{v}");
+    // Tuned in 1.16's loop, the file is stable as it flies and writes the filter it assumed.
+    let file = dir.path().join("yaw.params");
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.16", "data/yaw.toml", "--emit", "px4"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("MC_YAW_TQ_CUTOFF\t2.0"), "{text}");
+    // The element is the formula: a first-order low-pass on the yaw torque only.
+    let p = Profile::new(ProfileSpec::parse("px4@1.16").unwrap(), Axis::Yaw);
+    let lm = p.loop_model(Included::default()).unwrap();
+    assert_eq!(lm.elements.output_filter.lowpass1, Some(2.0 * std::f64::consts::PI * 2.0));
+    let pitch = Profile::new(ProfileSpec::parse("px4@1.16").unwrap(), Axis::Pitch);
+    assert!(pitch.loop_model(Included::default()).unwrap().elements.output_filter.is_identity());
+    let old = Profile::new(ProfileSpec::parse("px4@1.15").unwrap(), Axis::Yaw);
+    assert!(!old.has("MC_YAW_TQ_CUTOFF"));
+}
+
+#[test]
+fn px4_defaults_and_ranges_are_those_of_each_release() {
+    // From the tagged parameter files (docs/autopilots.md): 1.16 still has the 30 Hz D filter
+    // and MC_PITCH_P 6.5; 1.17 lowered them.
+    for (v, dgyro, att) in [("1.13", 30.0, 6.5), ("1.15", 30.0, 6.5), ("1.16", 30.0, 6.5), ("1.17", 20.0, 4.0)] {
+        let p = profile(&format!("px4@{v}"), &[]);
+        assert_eq!(p.get("IMU_DGYRO_CUTOFF"), dgyro, "{v}");
+        assert_eq!(p.get("MC_PITCH_P"), att, "{v}");
+    }
+    let mut p = profile("px4@1.16", &[]);
+    for (name, value, want) in [
+        ("IMU_GYRO_RATEMAX", 5000.0, "documented range"),
+        ("IMU_GYRO_RATEMAX", 50.0, "documented range"),
+        ("IMU_INTEG_RATE", 50.0, "documented range"),
+        ("IMU_GYRO_RATEMAX", 400.7, "whole number"),
+    ] {
+        let e = p.set(name, value).unwrap_err().to_string();
+        assert!(e.contains(want), "{name}={value}: {e}");
+    }
+    assert!(p.set("IMU_GYRO_RATEMAX", 800.0).is_ok());
+    let yaw = |v: &str| Profile::new(ProfileSpec::parse(v).unwrap(), Axis::Yaw);
+    assert!(yaw("px4@1.16").clone().set("MC_YAWRATE_K", 0.0).is_ok());
+    assert!(yaw("px4@1.17").clone().set("MC_YAWRATE_K", 0.0).is_err());
+}

@@ -158,6 +158,9 @@ pub struct LoopElements {
     /// The D term acts on the (filtered) rate error, as in ArduPilot's `AC_PID`, instead of
     /// on the measured rate (PX4, the paper).
     pub d_on_error: bool,
+    /// Filters on the controller's torque output, inside the loop (PX4 ≥ 1.16's yaw
+    /// `MC_YAW_TQ_CUTOFF`).
+    pub output_filter: FilterChain,
 }
 
 impl LoopElements {
@@ -167,6 +170,7 @@ impl LoopElements {
         target_filter: FilterChain::NONE,
         error_filter: FilterChain::NONE,
         d_on_error: false,
+        output_filter: FilterChain::NONE,
     };
 
     /// True when there is nothing beyond the paper's loop.
@@ -178,7 +182,8 @@ impl LoopElements {
     pub fn validate(&self) -> Result<()> {
         self.rate_filter.validate("rate filter")?;
         self.target_filter.validate("target filter")?;
-        self.error_filter.validate("error filter")
+        self.error_filter.validate("error filter")?;
+        self.output_filter.validate("output filter")
     }
 }
 
@@ -197,6 +202,8 @@ pub fn row(s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> super::ControllerR
     let inv_s = C64::new(1.0, 0.0) / s;
     let k = row_value(s, inv_s, g, n, e);
     let (th1, q, pi, d, fq) = factors(s, inv_s, g, n, e);
+    let fo = e.output_filter.eval(s);
+    let (th1, q, fq) = (th1 * fo, q * fo, fq * fo);
     let th = th1 * g[3];
     let dk = if e.d_on_error {
         [
@@ -216,6 +223,8 @@ pub fn row(s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> super::ControllerR
 pub fn row_value(s: C64, inv_s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> [C64; 3] {
     let kd = g[2];
     let (tf, q, pi, d, fq) = factors(s, inv_s, g, n, e);
+    let fo = if e.output_filter.is_identity() { C64::new(1.0, 0.0) } else { e.output_filter.eval(s) };
+    let (tf, q, fq) = (tf * fo, q * fo, fq * fo);
     let th = tf * g[3];
     if e.d_on_error {
         let c = pi + d * kd;
@@ -268,6 +277,7 @@ pub fn state_space(g: &[f64; 4], n: f64, e: &LoopElements) -> StateSpace {
         let d = series(&gain(1, 2, &[0.0, 1.0]), &dterm).expect(link);
         parallel(&p, &d).expect(link)
     };
+    let core = if e.output_filter.is_identity() { core } else { series(&core, &e.output_filter.to_ss()).expect(link) };
     scale(&series(&pre, &core).expect(link), -1.0)
 }
 
@@ -293,6 +303,8 @@ mod tests {
             target_filter: FilterChain { delay: Some(0.0025), ..lp(20.0) },
             error_filter: lp(2.5),
             d_on_error: true,
+            // Not ArduPilot's: PX4's yaw torque filter, so that the tests cover every element.
+            output_filter: lp(2.0),
         }
     }
 
@@ -360,6 +372,7 @@ mod tests {
                 let want = filters(&e.rate_filter)
                     + filters(&e.target_filter)
                     + filters(&e.error_filter)
+                    + filters(&e.output_filter)
                     + 1
                     + (ki != 0.0) as usize;
                 assert_eq!(ss.order(), want);

@@ -127,7 +127,13 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     }
     let rmax = p.get(rate_max_name(axis));
     Ok(LoopModel {
-        elements: LoopElements { rate_filter, target_filter: lp1(ft), error_filter: lp1(fe), d_on_error: true },
+        elements: LoopElements {
+            rate_filter,
+            target_filter: lp1(ft),
+            error_filter: lp1(fe),
+            d_on_error: true,
+            output_filter: FilterChain::NONE,
+        },
         deriv_filter,
         extra_delay,
         rate_hz,

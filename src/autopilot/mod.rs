@@ -170,6 +170,11 @@ impl Profile {
         &self.settings
     }
 
+    /// True when the release has the setting.
+    pub fn has(&self, name: &str) -> bool {
+        self.settings.iter().any(|s| s.name == name)
+    }
+
     /// A setting's value (every name the profile's own code asks for exists).
     pub fn get(&self, name: &str) -> f64 {
         self.settings.iter().find(|s| s.name == name).map(|s| s.value).unwrap_or_else(|| panic!("profile has {name}"))
@@ -213,6 +218,13 @@ impl Profile {
             return Err(Error::InvalidArgument(format!(
                 "{name} = {value} is outside its documented range {}",
                 range_text(s.range)
+            )));
+        }
+        if params::INTEGER_PARAMS.contains(&name) && value.fract() != 0.0 {
+            // Tuned at the value that will be written: an integer parameter is written rounded.
+            return Err(Error::InvalidArgument(format!(
+                "{name} = {value}: an integer parameter; give a whole number (it would be written as {})",
+                value.round()
             )));
         }
         s.value = value;

@@ -15,9 +15,12 @@
 //! * parameter metadata (`mc_rate_control_params.c`/`.yaml`, `mc_att_control_params.c`,
 //!   `imu_gyro_parameters.c`): the defaults and ranges below.
 //!
-//! Defaults that changed between releases: `IMU_DGYRO_CUTOFF` 30 → 20 Hz (PR #24981) and
-//! `MC_ROLL_P`/`MC_PITCH_P` 6.5 → 4.0 (PR #24968), both merged June 2025 and assigned to 1.16
-//! from their dates (an inference: the code index has no release tags).
+//! Defaults that changed between releases, read from the tagged parameter files (v1.13.3,
+//! v1.14.4, v1.15.4, v1.16.0, v1.16.2, v1.17.0; `docs/autopilots.md` cites file and line):
+//! `IMU_DGYRO_CUTOFF` 30 → 20 Hz and `MC_ROLL_P`/`MC_PITCH_P` 6.5 → 4.0 in v1.17.0 (not in
+//! any 1.16 release); `MC_YAW_TQ_CUTOFF` (yaw torque low-pass, default 2 Hz) from v1.16.0;
+//! `MC_YAWRATE_K`'s minimum 0 → 0.01 in v1.17.0. `IMU_GYRO_RATEMAX` is limited to 100–2000 Hz
+//! and `IMU_INTEG_RATE` to 100–1000 Hz in every release.
 //!
 //! How the loop is modelled:
 //! * the gyro filters are on the measured rate, in the P, I and D paths;
@@ -40,7 +43,7 @@ use crate::axis::Axis;
 use crate::error::Result;
 
 /// Known releases.
-pub const VERSIONS: &[&str] = &["1.13", "1.14", "1.15", "1.16"];
+pub const VERSIONS: &[&str] = &["1.13", "1.14", "1.15", "1.16", "1.17"];
 /// Assumed when none is named.
 pub const DEFAULT_VERSION: &str = "1.15";
 
@@ -72,7 +75,10 @@ pub fn gain_map(axis: Axis) -> [String; 4] {
 
 /// The settings of `version` for `axis`, with their metadata ranges.
 pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
-    let new = version == "1.16";
+    // v1.17.0 lowered IMU_DGYRO_CUTOFF to 20 Hz and MC_ROLL_P/MC_PITCH_P to 4.0, and raised
+    // MC_YAWRATE_K's minimum to 0.01; v1.16.0 added MC_YAW_TQ_CUTOFF (docs/autopilots.md).
+    let new = version == "1.17";
+    let tq_cutoff = matches!(version, "1.16" | "1.17");
     let [att, p, i, d] = gain_map(axis);
     let yaw = axis == Axis::Yaw;
     let (att_def, att_max) = if yaw {
@@ -90,12 +96,13 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
     let (i_def, d_def) = if yaw { (0.1, 0.0) } else { (0.2, 0.003) };
     let d_max = if axis == Axis::Roll { Some(0.01) } else { None };
     let rate_max = if yaw { 200.0 } else { 220.0 };
-    vec![
+    let k_min = if yaw && !new { 0.0 } else { 0.01 };
+    let mut v = vec![
         setting(&att, att_def, "1/s", Role::Gain, (0.0, Some(att_max))),
         setting(&p, p_def, "1/(rad/s)", Role::Gain, p_range),
         setting(&i, i_def, "1/rad", Role::Gain, (0.0, None)),
         setting(&d, d_def, "1/(rad/s²)", Role::Gain, (0.0, d_max)),
-        setting(&rate_name(axis, "K"), 1.0, "", Role::Gain, (0.01, Some(5.0))),
+        setting(&rate_name(axis, "K"), 1.0, "", Role::Gain, (k_min, Some(5.0))),
         setting(&rate_name(axis, "FF"), 0.0, "1/(rad/s)", Role::Reference, (0.0, None)),
         setting("IMU_GYRO_CUTOFF", 40.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
         setting("IMU_DGYRO_CUTOFF", if new { 20.0 } else { 30.0 }, "Hz", Role::Loop, (0.0, Some(1000.0))),
@@ -103,12 +110,16 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
         setting("IMU_GYRO_NF0_BW", 20.0, "Hz", Role::Loop, (0.0, Some(100.0))),
         setting("IMU_GYRO_NF1_FRQ", 0.0, "Hz", Role::Loop, (0.0, Some(1000.0))),
         setting("IMU_GYRO_NF1_BW", 20.0, "Hz", Role::Loop, (0.0, Some(100.0))),
-        setting("IMU_GYRO_RATEMAX", 400.0, "Hz", Role::Loop, (50.0, Some(10000.0))),
-        setting("IMU_INTEG_RATE", 200.0, "Hz", Role::Loop, (50.0, Some(1000.0))),
+        setting("IMU_GYRO_RATEMAX", 400.0, "Hz", Role::Loop, (100.0, Some(2000.0))),
+        setting("IMU_INTEG_RATE", 200.0, "Hz", Role::Loop, (100.0, Some(1000.0))),
         setting("compute_delay_ms", 0.0, "ms", Role::Loop, (0.0, Some(50.0))),
         setting(&rate_name(axis, "MAX"), rate_max, "deg/s", Role::Limit, (0.0, Some(1800.0))),
         setting(int_lim_name(axis), 0.3, "", Role::Limit, (0.0, None)),
-    ]
+    ];
+    if yaw && tq_cutoff {
+        v.push(setting("MC_YAW_TQ_CUTOFF", 2.0, "Hz", Role::Loop, (0.0, Some(10.0))));
+    }
+    v
 }
 
 /// The loop of a PX4 profile.
@@ -168,10 +179,25 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
             crate::fmt_short(k, 4)
         ));
     }
+    // PX4 >= 1.16, yaw: an AlphaFilter on the yaw torque output at the loop rate, inside the
+    // loop (MulticopterRateControl.cpp: torque_setpoint(2) = _output_lpf_yaw.update(...)).
+    let mut output_filter = FilterChain::NONE;
+    if axis == Axis::Yaw && p.has("MC_YAW_TQ_CUTOFF") {
+        let f = p.get("MC_YAW_TQ_CUTOFF");
+        if f > 0.0 {
+            output_filter.lowpass1 = Some(rad(f));
+            notes.push(format!(
+                "MC_YAW_TQ_CUTOFF: 1st-order low-pass at {} Hz on the yaw torque, inside the loop",
+                crate::fmt_short(f, 4)
+            ));
+        } else {
+            notes.push("MC_YAW_TQ_CUTOFF = 0: no yaw torque filter".into());
+        }
+    }
     let rmax = p.get(&rate_name(axis, "MAX"));
     let ilim = p.get(int_lim_name(axis));
     Ok(LoopModel {
-        elements: LoopElements { rate_filter, target_filter, ..LoopElements::NONE },
+        elements: LoopElements { rate_filter, target_filter, output_filter, ..LoopElements::NONE },
         deriv_filter,
         extra_delay,
         rate_hz,

@@ -77,6 +77,7 @@ struct ApState {
     rate: [Discrete; 3],
     target: [Discrete; 3],
     error: [Discrete; 3],
+    output: [Discrete; 3],
     wv_held: Vector3<f64>,
     step: usize,
     /// The last attitude-loop output hit the rate limit on some axis.
@@ -159,6 +160,7 @@ impl Controller {
                 d(&no_delay(&e[2].target_filter)),
             ],
             error: [d(&e[0].error_filter), d(&e[1].error_filter), d(&e[2].error_filter)],
+            output: [d(&e[0].output_filter), d(&e[1].output_filter), d(&e[2].output_filter)],
             wv_held: Vector3::zeros(),
             step: 0,
             limited: false,
@@ -205,7 +207,7 @@ impl Controller {
             let (dv, sign) = if ap.cfg.elements[i].d_on_error { (e, 1.0) } else { (qf, -1.0) };
             let d = (dv - self.x_f[i]) * n;
             self.x_f[i] += (dv - self.x_f[i]) * (1.0 - (-n * h).exp());
-            tau[i] = kp[i] * e + ki[i] * self.e_i[i] + sign * kd[i] * d;
+            tau[i] = ap.output[i].step(kp[i] * e + ki[i] * self.e_i[i] + sign * kd[i] * d);
             integrand[i] = e;
         }
         (tau, integrand)
