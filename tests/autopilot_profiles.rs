@@ -293,7 +293,8 @@ fn out_of_range_values_are_clamped_and_the_clamped_design_is_reported_as_it_flie
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
     let text = std::fs::read_to_string(&g).unwrap();
-    assert!(text.lines().nth(2).unwrap().starts_with("# UNSAFE"), "{text}");
+    // Regression (issue 21): the UNSAFE line is the file's first, as the README says.
+    assert!(text.lines().next().unwrap().starts_with("# UNSAFE"), "{text}");
 }
 
 #[test]

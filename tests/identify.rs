@@ -281,7 +281,14 @@ fn the_reference_logs_are_read_and_honestly_refused() {
 fn write_flight_logs() {
     if let Ok(path) = std::env::var("ATTUNE_FLIGHT_LOG") {
         let (u, y, r) = Flight::reference().fly();
-        std::fs::write(path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+        std::fs::write(&path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
+        // The same vehicle with the sweep added to the torque command (as the torque-side test).
+        let mut f = Flight::reference();
+        f.torque_sweep = Some(0.1);
+        f.doublets = (6.0, 0.05);
+        let (u, y, r) = f.fly();
+        let torque = std::path::Path::new(&path).with_file_name("flight-torque.ulg");
+        std::fs::write(torque, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
     }
     if let Ok(path) = std::env::var("ATTUNE_BENCH_LOG") {
         let mut f = Flight::reference();

@@ -416,9 +416,10 @@ mod tests {
         for bad in ["betaflight", "px4@2.0", "ardupilot@3.6"] {
             assert!(ProfileSpec::parse(bad).is_err(), "{bad}");
         }
-        // Defaults that changed between releases.
+        // Defaults that changed between releases (the tagged sources: 1.16.x still has 30 Hz;
+        // an earlier reading that put the change in 1.16 was an inference from PR dates).
         let dgyro = |v: &str| Profile::new(ProfileSpec::parse(v).unwrap(), Axis::Pitch).get("IMU_DGYRO_CUTOFF");
-        assert_eq!((dgyro("px4@1.15"), dgyro("px4@1.16")), (30.0, 20.0));
+        assert_eq!((dgyro("px4@1.15"), dgyro("px4@1.16"), dgyro("px4@1.17")), (30.0, 30.0, 20.0));
         let yaw_fltd = |v: &str| Profile::new(ProfileSpec::parse(v).unwrap(), Axis::Yaw).get("ATC_RAT_YAW_FLTD");
         assert_eq!((yaw_fltd("ardupilot@4.4"), yaw_fltd("ardupilot@4.5")), (0.0, 20.0));
     }
@@ -440,7 +441,7 @@ mod tests {
         let (g, _) = p.vehicle_gains(&f, 1.0).unwrap();
         assert!((g.values[0] - 0.2).abs() < 1e-15);
         // A setting outside its documented range is refused, by --set and from a file.
-        assert!(p.set("IMU_GYRO_RATEMAX", 20.0).unwrap_err().to_string().contains("[50, 10000]"));
+        assert!(p.set("IMU_GYRO_RATEMAX", 20.0).unwrap_err().to_string().contains("[100, 2000]"));
         p.apply(&ParamFile::parse("IMU_GYRO_RATEMAX,20\n").unwrap());
         assert!(p.loop_model(Included::default()).unwrap_err().to_string().contains("IMU_GYRO_RATEMAX"));
     }

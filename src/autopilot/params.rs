@@ -128,11 +128,13 @@ pub fn value_text(name: &str, v: f64) -> String {
 /// A QGroundControl `.params` file: a comment header, then one tab-separated line per
 /// parameter, with its MAVLink type (9 `float32`, 6 `int32`).
 pub fn qgc_file(params: &[(String, f64)], comment: &[String]) -> String {
-    let mut s = String::from("# Onboard parameters for Vehicle 1\n#\n");
+    // The comment first, so that an UNSAFE line is the file's first line; QGroundControl reads
+    // every `#` line as a comment wherever it is.
+    let mut s = String::new();
     for line in comment {
         s.push_str(&format!("# {line}\n"));
     }
-    s.push_str("#\n# Vehicle-Id Component-Id Name Value Type\n");
+    s.push_str("#\n# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n");
     for (name, v) in params {
         let ty = if INTEGER_PARAMS.contains(&name.as_str()) { 6 } else { 9 };
         s.push_str(&format!("1\t1\t{name}\t{}\t{ty}\n", value_text(name, *v)));

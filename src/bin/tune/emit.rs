@@ -129,6 +129,8 @@ pub struct Written {
     pub notes: Vec<String>,
     /// A file was refused because the design, as it will fly, is unstable or has J_R > 1.
     pub refused: bool,
+    /// An unsafe design's file was written because of `--force`: the run still exits 3.
+    pub forced: bool,
 }
 
 impl Written {
@@ -141,7 +143,7 @@ impl Written {
                 eprintln!("note: {n}");
             }
         }
-        if self.refused {
+        if self.refused || self.forced {
             *status = crate::exit::worst(*status, crate::exit::Exit::Infeasible);
         }
     }
@@ -158,7 +160,7 @@ pub fn write(
 ) -> Result<Written> {
     let mut notes = Vec::new();
     if targets.is_empty() {
-        return Ok(Written { notes, refused: false });
+        return Ok(Written { notes, refused: false, forced: false });
     }
     let mut params: Vec<(String, f64)> = Vec::new();
     let mut lines: Vec<String> = Vec::new();
@@ -212,7 +214,7 @@ pub fn write(
                 unsafe_why.join("; ")
             ));
         }
-        return Ok(Written { notes, refused });
+        return Ok(Written { notes, refused, forced: false });
     }
     let mut comment = Vec::new();
     if !unsafe_why.is_empty() {
@@ -240,7 +242,11 @@ pub fn write(
         write_atomic(path, text.as_bytes())?;
         notes.push(format!("wrote {} ({} parameters)", path.display(), params.len()));
     }
-    Ok(Written { notes, refused })
+    let forced = !unsafe_why.is_empty();
+    if forced {
+        notes.push("error: the files above are UNSAFE to fly and were written only because of --force (exit 3)".into());
+    }
+    Ok(Written { notes, refused, forced })
 }
 
 fn why(a: &Analysis) -> String {
