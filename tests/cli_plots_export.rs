@@ -276,3 +276,18 @@ fn a_triple_without_positive_k_r_is_rejected_with_the_nearest_alternative() {
         .stderr(predicate::str::contains("not positive definite").and(predicate::str::contains("--bound yaw.kr=")));
     assert!(!f.exists());
 }
+
+#[test]
+fn regression_emit_dash_is_standard_output_not_a_file_named_dash() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = common::tune()
+        .current_dir(dir.path())
+        .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4", "--emit", "px4", "-"])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/data/pitch.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("MC_PITCHRATE_P"), "{text}");
+    assert!(!dir.path().join("-").exists(), "a file named - was written");
+}

@@ -94,18 +94,29 @@ fn section_poly(p: &[f64], n: usize) -> Vec<f64> {
 /// Parameter layout: `[ln K, τ, poles…, zeros…]`, each in sections (`ln ω, ln ζ` pairs, then
 /// `ln p`); `sign` is the sign of `K`.
 fn eval(p: &[f64], o: Order, sign: f64, w: f64) -> C64 {
+    let ex: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+    eval_exp(&ex, p[1], o, sign, w)
+}
+
+/// [`eval`] with the parameters' exponentials computed once (`ex[k] = e^{p[k]}`) and the delay
+/// `tau = p[1]`: the fit evaluates every point for each parameter vector, and the exponentials
+/// were most of its time.
+fn eval_exp(ex: &[f64], tau: f64, o: Order, sign: f64, w: f64) -> C64 {
     let s = C64::new(0.0, w);
-    let mut h = C64::new(sign * p[0].exp(), 0.0) * C64::from_polar(1.0, -w * p[1].max(0.0));
+    let mut h = C64::new(sign * ex[0], 0.0);
+    if tau > 0.0 {
+        h *= C64::from_polar(1.0, -w * tau);
+    }
     let mut k = 2;
     let mut roots = |n: usize, k: &mut usize, inv: bool| {
         for _ in 0..n / 2 {
-            let (wn, z) = (p[*k].exp(), p[*k + 1].exp());
+            let (wn, z) = (ex[*k], ex[*k + 1]);
             let f = s * s / (wn * wn) + s * (2.0 * z / wn) + 1.0;
             h = if inv { h / f } else { h * f };
             *k += 2;
         }
         if n % 2 == 1 {
-            let f = s / p[*k].exp() + 1.0;
+            let f = s / ex[*k] + 1.0;
             h = if inv { h / f } else { h * f };
             *k += 1;
         }
@@ -118,10 +129,13 @@ fn eval(p: &[f64], o: Order, sign: f64, w: f64) -> C64 {
 fn residuals(p: &[f64], o: Order, sign: f64, d: &Data) -> DVector<f64> {
     let n = d.w.len();
     let mut r = DVector::zeros(2 * n);
+    let ex: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+    let tau = p[1].max(0.0);
     for i in 0..n {
-        let g = eval(p, o, sign, d.w[i]);
-        let mdb = 20.0 * g.norm().log10();
-        let mut dph = g.arg().to_degrees() - d.ph_deg[i];
+        // The delay is a phase only: subtracted from the rational part's, not multiplied in.
+        let g = eval_exp(&ex, 0.0, o, sign, d.w[i]);
+        let mdb = 10.0 * g.norm_sqr().log10();
+        let mut dph = g.arg().to_degrees() - (d.w[i] * tau).to_degrees() - d.ph_deg[i];
         dph = (dph + 180.0).rem_euclid(360.0) - 180.0;
         let sw = d.wt[i].sqrt();
         r[2 * i] = sw * (mdb - d.mag_db[i]);
@@ -377,14 +391,22 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
     };
     let n = d.w.len();
     let g_sel: Vec<C64> = sel.iter().map(|p| p.g).collect();
-    let mut out = Vec::new();
-    for &o in orders {
-        if o.zeros >= o.poles {
-            return Err(Error::InvalidArgument(format!(
-                "order {}/{}: a rate model needs more poles than zeros",
-                o.poles, o.zeros
-            )));
-        }
+    if let Some(o) = orders.iter().find(|o| o.zeros >= o.poles) {
+        return Err(Error::InvalidArgument(format!(
+            "order {}/{}: a rate model needs more poles than zeros",
+            o.poles, o.zeros
+        )));
+    }
+    // The orders are independent: fitted in parallel, collected in their given order (the
+    // result does not depend on the thread count).
+    use rayon::prelude::*;
+    let out: Vec<Result<Fitted>> = orders.par_iter().map(|&o| fit_order(o, &d, &g_sel, n, delay)).collect();
+    out.into_iter().collect()
+}
+
+/// One order's fit (see [`fit`]).
+fn fit_order(o: Order, d: &Data, g_sel: &[C64], n: usize, delay: DelaySpec) -> Result<Fitted> {
+    {
         let mut starts: Vec<(Vec<f64>, f64)> = Vec::new();
         // Linear fits over a grid of delays (0 to 40 ms), the best three refined.
         let taus: Vec<f64> = match delay {
@@ -393,15 +415,15 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
         };
         let mut linear: Vec<(f64, Vec<f64>, f64)> = taus
             .iter()
-            .filter_map(|&t| levy_start(o, &d, &g_sel, t))
-            .map(|(p, sign)| (cost_of(&residuals(&p, o, sign, &d), n), p, sign))
+            .filter_map(|&t| levy_start(o, d, g_sel, t))
+            .map(|(p, sign)| (cost_of(&residuals(&p, o, sign, d), n), p, sign))
             .filter(|x| x.0.is_finite())
             .collect();
         linear.sort_by(|a, b| a.0.total_cmp(&b.0));
         starts.extend(linear.into_iter().take(3).map(|(_, p, sg)| (p, sg)));
         for sign in [1.0, -1.0] {
             for spread in [1.0, 0.25] {
-                let mut p0 = start(o, &d, spread, sign);
+                let mut p0 = start(o, d, spread, sign);
                 if let DelaySpec::Fixed(t) = delay {
                     p0[1] = t;
                 }
@@ -410,7 +432,7 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
         }
         let mut best: Option<(Vec<f64>, f64, f64)> = None;
         for (p0, sign) in starts {
-            let (p, j) = minimise(p0, o, sign, &d, matches!(delay, DelaySpec::Auto));
+            let (p, j) = minimise(p0, o, sign, d, matches!(delay, DelaySpec::Auto));
             if j.is_finite() && best.as_ref().is_none_or(|b| j < b.1) {
                 best = Some((p, j, sign));
             }
@@ -419,7 +441,7 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
         // One robust re-weighting: a point whose residual is over three times the median's
         // (a bin spoiled by a dropout or a leakage spike) counts a tenth, and the fit is redone
         // from the solution. The cost reported is over the re-weighted points.
-        let r = residuals(&p, o, sign, &d);
+        let r = residuals(&p, o, sign, d);
         let per: Vec<f64> = (0..n).map(|i| r[2 * i].powi(2) + r[2 * i + 1].powi(2)).collect();
         let mut sorted = per.clone();
         sorted.sort_by(f64::total_cmp);
@@ -443,9 +465,8 @@ pub fn fit(pts: &[FrdPoint], band: (f64, f64), orders: &[Order], delay: DelaySpe
         // Below J_FLOOR differences are estimator noise, not fit (0.1 dB, 0.6°): orders that reach
         // it tie on the cost, and the fewer parameters win.
         let criterion = nres as f64 * (j.max(J_FLOOR) / 20.0).ln() + k as f64 * (nres as f64).ln();
-        out.push(Fitted { order: o, model: to_tf(&p, o, sign)?, cost: j, criterion });
+        Ok(Fitted { order: o, model: to_tf(&p, o, sign)?, cost: j, criterion })
     }
-    Ok(out)
 }
 
 #[cfg(test)]

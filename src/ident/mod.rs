@@ -397,6 +397,10 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         verdict: Verdict::NotIdentifiable,
         warnings: Vec::new(),
     };
+    let (method, ev, reason) = choose_method(sig, opts.excitation)?;
+    out.method = method;
+    out.entry = ev;
+    out.method_reason = reason;
     let top = std::f64::consts::PI / sig.dt / 3.0;
     if top < REQUIRED_TOP {
         out.unsupported = Some(Unsupported::SampleRate { rate_hz: 1.0 / sig.dt, top_rad_s: top });
@@ -415,13 +419,17 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             100.0 * sat
         ));
     }
-    let (method, ev, reason) = choose_method(sig, opts.excitation)?;
-    out.method = method;
-    out.entry = ev;
-    out.method_reason = reason;
     // The whole record's response and band.
     let no_response = |e: &Error| Unsupported::Excitation { detail: format!("no frequency response: {}", plain(e)) };
-    let frd_all = match frequency_response(sig, &opts.spectra, method) {
+    // The whole record's response and, beside it, the response without the hold-out (used when
+    // the hold-out is accepted below): the two are independent, computed in parallel.
+    let split = ((1.0 - HOLDOUT) * n as f64).round() as usize;
+    let (fit_part, hold) = (sig.slice(0, split), sig.slice(split, n));
+    let (all, fit_frd) = rayon::join(
+        || frequency_response(sig, &opts.spectra, method),
+        || frequency_response(&fit_part, &opts.spectra, method),
+    );
+    let frd_all = match all {
         Ok(x) => x,
         Err(e) => {
             out.unsupported = Some(no_response(&e));
@@ -439,8 +447,6 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         }
     };
     // The hold-out: the record's last part, if it is excited and the rest still covers the band.
-    let split = ((1.0 - HOLDOUT) * n as f64).round() as usize;
-    let (fit_part, hold) = (sig.slice(0, split), sig.slice(split, n));
     // The fit part's response, band and warnings, when the hold-out is accepted.
     type Held = (Vec<FrdPoint>, (f64, f64), Vec<String>);
     let mut held: Option<Held> = None;
@@ -460,7 +466,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         );
     } else {
         let mut w = Vec::new();
-        match frequency_response(&fit_part, &opts.spectra, method)
+        match fit_frd
             .ok()
             .map(|f| choose_band(&f, opts, method, top, &mut w).map(|b| (f, b)))
             .transpose()?

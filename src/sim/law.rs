@@ -205,8 +205,12 @@ impl Controller {
             let e = ap.error[i].step(wt - qf);
             // D(s) = N s/(s + N) on the error (ArduPilot) or on the filtered rate (PX4).
             let (dv, sign) = if ap.cfg.elements[i].d_on_error { (e, 1.0) } else { (qf, -1.0) };
-            let d = (dv - self.x_f[i]) * n;
-            self.x_f[i] += (dv - self.x_f[i]) * (1.0 - (-n * h).exp());
+            // N s/(s + N) under a held input, exactly: the filter state's mean slope over the
+            // step. The instantaneous N·(u − x) had a low-frequency gain of Nh/(1 − e^{−Nh})
+            // (×1.10 at N = 200, ×1.58 at N = 1000 at 1 kHz), so results depended on dt.
+            let step = (dv - self.x_f[i]) * (1.0 - (-n * h).exp());
+            let d = step / h;
+            self.x_f[i] += step;
             tau[i] = ap.output[i].step(kp[i] * e + ki[i] * self.e_i[i] + sign * kd[i] * d);
             integrand[i] = e;
         }
@@ -225,9 +229,11 @@ impl Controller {
                     wv += re.transpose() * m.w_d;
                 }
                 let err = wv - m.w;
+                // N s/(s + N) under a held input, exactly: the state's mean slope over the step
+                // (see `autopilot_cascade`), so that the result does not depend on dt.
                 let d_term = match n {
                     None => *m.w_dot,
-                    Some(n) => (m.w - self.x_f) * n,
+                    Some(n) => (m.w - self.x_f) * ((1.0 - (-n * self.h).exp()) / self.h),
                 };
                 let mut tau = Vector3::zeros();
                 for i in 0..3 {

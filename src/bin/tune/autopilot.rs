@@ -38,7 +38,14 @@ pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
             .split_once('=')
             .ok_or_else(|| bad_input(format!("--set `{item}`: expected NAME=VALUE, e.g. --set IMU_DGYRO_CUTOFF=20")))?;
         let v: f64 = v.trim().parse().map_err(|_| bad_input(format!("--set {n}: `{v}` is not a number")))?;
-        sets.push((n.trim().to_string(), v));
+        let n = n.trim().to_string();
+        if let Some((_, old)) = sets.iter().find(|(m, _): &&(String, f64)| *m == n) {
+            if *old != v {
+                return Err(bad_input(format!("--set {n}: given twice, as {old} and {v}; give it once")));
+            }
+            continue;
+        }
+        sets.push((n, v));
     }
     Ok(Some(Config { spec, params, sets }))
 }

@@ -5,7 +5,6 @@ use crate::autopilot::{Applied, Config};
 use crate::cli::ExportArgs;
 use crate::exit::{bad, bad_input, failed};
 use crate::fmt::num;
-use crate::io::write_atomic;
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{Arch, Gains};
@@ -239,8 +238,11 @@ pub fn write(
             Format::Px4Shell => px4_shell(&params, &comment),
             Format::ArduPilot => ardupilot_file(&params, &comment),
         };
-        write_atomic(path, text.as_bytes())?;
-        notes.push(format!("wrote {} ({} parameters)", path.display(), params.len()));
+        // `-` is standard output, as for every other output of the tool.
+        crate::io::emit(Some(path), &text)?;
+        if path.as_path() != std::path::Path::new("-") {
+            notes.push(format!("wrote {} ({} parameters)", path.display(), params.len()));
+        }
     }
     let forced = !unsafe_why.is_empty();
     if forced {
