@@ -153,3 +153,23 @@ fn g_l_sweep_response_grows_above_the_reference_at_the_high_end() {
     assert!(g > 1.0, "G_L end amplitude ratio {g}");
     assert!(c < g, "C_L^D0 {c} vs G_L {g}");
 }
+
+#[test]
+fn regression_a_filtered_d_term_does_not_depend_on_the_time_step() {
+    // C_H with a 1000 rad/s D filter: the sampled N s/(s + N) had a low-frequency gain of
+    // Nh/(1 − e^{−Nh}) (×1.58 at 1 kHz), so the 1° step rose in 0.170 s at dt = 1 ms and
+    // 0.215 s at 10 µs. Now the rise time is the same at both, and close to pure D's.
+    let (_, axes) = pitch();
+    let (_, g, law) = design("C_H");
+    let LawGains::Cascade { k_r, kp, ki, kd, .. } = law else { unreachable!() };
+    let sc = Scenario::Step { axes: vec![1], amplitude: 1f64.to_radians(), t0: 0.0 };
+    let rise = |n: Option<f64>, dt: f64| {
+        let law = LawGains::Cascade { k_r, kp, ki, kd, n, feedforward: false };
+        let r = simulate(&axes, law, &sc, &SimOptions { duration: 1.5, dt, ..Default::default() }).unwrap();
+        r.axes[1].rise_time_s.unwrap()
+    };
+    let (coarse, fine, pure) = (rise(Some(1000.0), 1e-3), rise(Some(1000.0), 1e-5), rise(None, 1e-5));
+    eprintln!("rise: {coarse:.4} s at 1 ms, {fine:.4} s at 10 µs, pure D {pure:.4} s (gains {g:?})");
+    assert!((coarse - fine).abs() < 0.01 * fine, "{coarse} vs {fine}");
+    assert!((fine - pure).abs() < 0.03 * pure, "{fine} vs {pure}");
+}

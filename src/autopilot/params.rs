@@ -39,6 +39,8 @@ impl ParamFile {
         let mut values = BTreeMap::new();
         let mut warnings = Vec::new();
         let mut format = None;
+        // A UTF-8 byte-order mark (some Windows editors write one) is not part of the first name.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         for (i, raw) in text.lines().enumerate() {
             let line = raw.trim();
             let at = |why: String| Error::InvalidArgument(format!("line {}: {why}", i + 1));
@@ -169,6 +171,18 @@ pub fn ardupilot_file(params: &[(String, f64)], comment: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn regression_a_byte_order_mark_is_not_part_of_the_first_name() {
+        let f = ParamFile::parse("\u{feff}MC_PITCH_P,6.5\nIMU_GYRO_RATEMAX,400\n").unwrap();
+        assert_eq!(f.get("MC_PITCH_P"), Some(6.5));
+    }
+
+    #[test]
+    fn regression_a_patch_release_names_its_minor_one() {
+        let e = crate::autopilot::ProfileSpec::parse("px4@1.15.2").unwrap_err().to_string();
+        assert!(e.contains("write px4@1.15"), "{e}");
+    }
 
     #[test]
     fn qgc_and_name_value_files_round_trip() {

@@ -75,8 +75,15 @@ impl ProfileSpec {
             Some(v) => {
                 let v = v.trim_start_matches('v');
                 *known.iter().find(|k| **k == v).ok_or_else(|| {
+                    // A patch release names its minor one: px4@1.15.2 is px4@1.15.
+                    let minor: String = v.splitn(3, '.').take(2).collect::<Vec<_>>().join(".");
+                    let hint = if minor != v && known.contains(&minor.as_str()) {
+                        format!(" (releases are named by major.minor: write {}@{minor})", name.to_ascii_lowercase())
+                    } else {
+                        String::new()
+                    };
                     Error::InvalidArgument(format!(
-                        "{} release `{v}` is not known; known: {}",
+                        "{} release `{v}` is not known{hint}; known: {}",
                         autopilot.display(),
                         known.join(", ")
                     ))
