@@ -180,3 +180,23 @@ fn an_unstable_dense_member_makes_the_run_infeasible() {
     assert!(std::fs::read_to_string(&g).unwrap().starts_with("# UNSAFE"));
     assert!(std::fs::read_to_string(&p).unwrap().contains("UNSAFE"));
 }
+
+#[test]
+fn regression_a_robust_export_is_checked_on_every_member_as_it_will_fly() {
+    // The hbw design for the ±20 % gain, ±50 % delay family: the nominal loop as written has
+    // J_R 0.54, but at the corner (gain 1.2, delay 10.4 ms) the gains as written (rounded to
+    // the parameter file's precision) give J_R 1.0000011 > 1. The export checked the nominal
+    // only and wrote the file with exit 0; it is now refused, naming the member.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("r.params");
+    let out = common::tune()
+        .args(["--robust", "--arch", "cascade", "--req", "hbw", "--autopilot", "px4", "data/pitch-uncertain.toml"])
+        .args(["--emit", "px4"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("member gain 1.2, delay 10.41 ms has J_R"), "{err}");
+    assert!(!f.exists());
+}

@@ -261,6 +261,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
             problem: &e.problem,
             input: loaded.model.input,
             applied: ap,
+            family: None,
         }];
         let header = vec![format!(
             "attune {}: {} gains analysed in the {} loop on {}",

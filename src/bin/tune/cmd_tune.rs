@@ -305,6 +305,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
                 problem: d.problem.as_ref().unwrap_or(&j.problem),
                 input: j.loaded.model.input,
                 applied: ap,
+                family: None,
             });
         }
         let header = vec![format!(

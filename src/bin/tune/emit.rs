@@ -120,6 +120,8 @@ pub struct ExportAxis<'a> {
     pub problem: &'a Problem,
     pub input: InputKind,
     pub applied: &'a Applied,
+    /// With `--robust`: the family, every member of which the file must be safe for.
+    pub family: Option<&'a attune::tuning::robust::Family<'a>>,
 }
 
 /// What [`write`] did.
@@ -192,6 +194,36 @@ pub fn write(
         }
         if !matches!(flown.outcome(), Outcome::Met | Outcome::NotMet) {
             unsafe_why.push(format!("{}: {}", a.axis.name(), why(&flown)));
+        }
+        // A robust design is safe as it will fly only if every member is: the clamped gains are
+        // re-checked on the family's dense grid (corners included), not on the nominal alone.
+        if let Some(fam) = a.family {
+            let (check, _, _) =
+                attune::tuning::robust::dense_check(fam, &ex.flown).with_context(|| failed("--emit"))?;
+            if !check.all_stable {
+                unsafe_why.push(format!(
+                    "{}: as it will fly, a member of the family is unstable ({} members checked)",
+                    a.axis.name(),
+                    check.members
+                ));
+            } else if check.worst_jr > 1.0 + attune::tuning::tune::FEAS_TOL {
+                unsafe_why.push(format!(
+                    "{}: as it will fly, member {} has J_R = {} > 1 ({} members checked)",
+                    a.axis.name(),
+                    check.worst_jr_member,
+                    num(check.worst_jr, 9),
+                    check.members
+                ));
+            }
+            if ex.clamped() {
+                notes.push(format!(
+                    "{}: as it will fly (clamped), over the family's {} members: worst J_S {}, worst J_R {}",
+                    a.axis.name(),
+                    check.members,
+                    num(check.worst_js, 5),
+                    num(check.worst_jr, 5)
+                ));
+            }
         }
         lines.push(figures(a.axis, &flown));
         let vehicle = a.applied.vehicle.as_ref();

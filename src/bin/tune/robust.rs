@@ -307,6 +307,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
             problem: &problem,
             input: lf.nominal.model.input,
             applied: ap,
+            family: Some(&fam),
         }];
         let header = vec![format!(
             "attune {}: {} law tuned in the {} loop, robust over {} members, requirement {}; model {}",
