@@ -200,3 +200,30 @@ fn regression_a_robust_export_is_checked_on_every_member_as_it_will_fly() {
     assert!(err.contains("member gain 1.2, delay 10.41 ms has J_R"), "{err}");
     assert!(!f.exists());
 }
+
+#[test]
+fn regression_no_report_file_is_written_when_the_export_is_refused() {
+    // Issue 21, defect 5: `-o` was written though `--emit` was refused (exit 3).
+    let dir = tempfile::tempdir().unwrap();
+    let (g, f) = (dir.path().join("g.toml"), dir.path().join("r.params"));
+    let out = common::tune()
+        .args(["--robust", "--arch", "cascade", "--req", "hbw", "--autopilot", "px4", "data/pitch-uncertain.toml"])
+        .arg("-o")
+        .arg(&g)
+        .args(["--emit", "px4"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!g.exists() && !f.exists());
+    // Unstable gains given to analyze are no gains file either.
+    let bad = dir.path().join("bad.toml");
+    let out = common::tune()
+        .args(["analyze", "--arch", "cascade", "--req", "lbw", "--gains", "kp=1.2,ki=0.5,kd=0.004,kr=12"])
+        .args(["data/pitch.toml", "-o"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(!bad.exists());
+}

@@ -249,7 +249,12 @@ pub fn run(cfg: Config) -> Result<Exit> {
         warnings_all.extend(warnings.into_iter().map(|w| format!("{}: {w}", e.label)));
         set.push(&e.label, &report);
     }
-    cfg.out.write(&set.render()?, None)?;
+    // Gains that do not stabilise the loop, or violate J_R, are no gains file (exit 3) unless
+    // --force, which marks it UNSAFE.
+    let unsafe_gains = analyses
+        .iter()
+        .any(|(a, _)| !matches!(a.outcome(), attune::tuning::Outcome::Met | attune::tuning::Outcome::NotMet));
+    cfg.out.write(&set.render()?, unsafe_gains.then_some("the gains are unstable or violate J_R <= 1"))?;
     for w in &warnings_all {
         eprintln!("warning: {w}");
     }

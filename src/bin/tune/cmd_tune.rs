@@ -274,27 +274,9 @@ pub fn run(cfg: Config) -> Result<Exit> {
         }
     }
     let text = if multi { multi_output(&jobs, &done, &reports, k_r, fmt) } else { reports[0].render(fmt) };
-    // No file for a design that found no feasible stabilising gains, unless --force: then the
-    // file says so.
-    let unsafe_run = status == Exit::Infeasible;
-    common.out.write(&text, unsafe_run.then_some("no feasible stabilising design was found"))?;
-    // The report went to a file: an unmet requirement is still said where the user looks.
-    if let (false, Some(p)) = (unsafe_run, common.out.file()) {
-        for (j, d) in jobs.iter().zip(&done).filter(|(_, d)| !d.res.analysis.met) {
-            eprintln!(
-                "warning: {}: requirement NOT met (J_S = {}, J_R = {}); the report is in {}",
-                j.model_path.display(),
-                crate::fmt::num(d.res.analysis.js, 6),
-                crate::fmt::num(d.res.analysis.jr, 6),
-                p.display()
-            );
-        }
-    }
-    for r in &reports {
-        for w in &r.warnings {
-            eprintln!("warning: {}{w}", r.axis.map(|a| format!("{}: ", a.name())).unwrap_or_default());
-        }
-    }
+    // The export first: a refused parameter file refuses the report file too (nothing is
+    // written on exit 3 unless --force).
+    let mut export_refused = false;
     if !common.targets.is_empty() {
         let mut axes = Vec::new();
         for (j, d) in jobs.iter().zip(&done) {
@@ -316,8 +298,36 @@ pub fn run(cfg: Config) -> Result<Exit> {
             jobs.iter().map(|j| j.req.name.clone()).collect::<Vec<_>>().join(", "),
             jobs.iter().map(|j| j.model_path.display().to_string()).collect::<Vec<_>>().join(", ")
         )];
-        let design_unsafe = unsafe_run.then_some("no feasible stabilising design was found");
-        emit::write(&common.targets, &axes, &header, design_unsafe, common.out.force)?.finish(&mut status);
+        let design_unsafe = (status == Exit::Infeasible).then_some("no feasible stabilising design was found");
+        let written = emit::write(&common.targets, &axes, &header, design_unsafe, common.out.force)?;
+        written.finish(&mut status);
+        export_refused = written.refused;
+    }
+    // No file for a design that found no feasible stabilising gains, or whose export was
+    // refused, unless --force: then the file says so.
+    let unsafe_run = status == Exit::Infeasible;
+    let why = if export_refused {
+        Some("the parameter file was refused: the design as it will fly is unsafe")
+    } else {
+        unsafe_run.then_some("no feasible stabilising design was found")
+    };
+    common.out.write(&text, why)?;
+    // The report went to a file: an unmet requirement is still said where the user looks.
+    if let (false, Some(p)) = (unsafe_run, common.out.file()) {
+        for (j, d) in jobs.iter().zip(&done).filter(|(_, d)| !d.res.analysis.met) {
+            eprintln!(
+                "warning: {}: requirement NOT met (J_S = {}, J_R = {}); the report is in {}",
+                j.model_path.display(),
+                crate::fmt::num(d.res.analysis.js, 6),
+                crate::fmt::num(d.res.analysis.jr, 6),
+                p.display()
+            );
+        }
+    }
+    for r in &reports {
+        for w in &r.warnings {
+            eprintln!("warning: {}{w}", r.axis.map(|a| format!("{}: ", a.name())).unwrap_or_default());
+        }
     }
     if let Some(plot) = &common.plot {
         let designs: Vec<PlotDesign> = jobs

@@ -294,12 +294,9 @@ pub fn run(cfg: Config) -> Result<Exit> {
     // stability (as `tune analyze --robust` decides).
     let outcome = res.outcome();
     let feasible = res.feasible && matches!(outcome, Outcome::Met | Outcome::NotMet);
-    let why = (!feasible).then_some("some member is unstable or has J_R > 1");
-    common.out.write(&report.render(common.out.format), why)?;
-    for w in &report.warnings {
-        eprintln!("warning: {w}");
-    }
     let mut status = if feasible { exit_of_outcome(outcome) } else { Exit::Infeasible };
+    // The export first: a refused parameter file refuses the report file too.
+    let mut export_refused = false;
     if let (false, Some(ap)) = (common.targets.is_empty(), &applied) {
         let axes = [crate::emit::ExportAxis {
             axis: ap.profile.axis,
@@ -319,7 +316,18 @@ pub fn run(cfg: Config) -> Result<Exit> {
             path.display()
         )];
         let why = (!feasible).then_some("some member of the family is unstable or has J_R > 1");
-        crate::emit::write(&common.targets, &axes, &header, why, common.out.force)?.finish(&mut status);
+        let written = crate::emit::write(&common.targets, &axes, &header, why, common.out.force)?;
+        written.finish(&mut status);
+        export_refused = written.refused;
+    }
+    let why = if export_refused {
+        Some("the parameter file was refused: a member, as it will fly, is unstable or has J_R > 1")
+    } else {
+        (!feasible).then_some("some member is unstable or has J_R > 1")
+    };
+    common.out.write(&report.render(common.out.format), why)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
     }
     if let Some(plot) = &common.plot {
         plot_members(plot, &lf, &problem, &res.gains, &res.members, &req, applied.as_ref())?;
