@@ -621,3 +621,104 @@ fn inputs_that_are_not_what_they_claim_are_refused_and_outputs_are_all_or_nothin
         .to_string_lossy()
         .ends_with(".tmp")));
 }
+
+#[test]
+fn a_logged_injection_is_the_instrument() {
+    // The torque-side flight with its injection logged (a CSV `d` column): Φ_dy/Φ_du.
+    let mut f = Flight::reference();
+    f.torque_sweep = Some(0.1);
+    f.doublets = (6.0, 0.05);
+    let (u, y, _, d) = f.fly_with_injection();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("inj.csv");
+    let mut s = String::from("time_s,u,y,d\n");
+    for k in 0..u.t.len() {
+        s += &format!("{},{},{},{}\n", u.t[k], u.v[k], y.v[k], d.v[k]);
+    }
+    std::fs::write(&csv, s).unwrap();
+    let (code, v) = tune_json(&[
+        "identify",
+        csv.to_str().unwrap(),
+        "--axis",
+        "pitch",
+        "--from",
+        "4",
+        "--to",
+        "96",
+        "--columns",
+        "d=d",
+    ]);
+    assert_eq!(code, Some(0), "{v}");
+    assert_eq!(v["method"], "injection", "{v}");
+    let m = &v["model"];
+    let g = |k: &str| m[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+    let model = TransferFunction::new(g("num"), g("den")).unwrap().with_delay(m["delay_s"].as_f64().unwrap()).unwrap();
+    let truth = f.logged_response();
+    let band = v["band_rad_s"].as_array().unwrap();
+    let (lo, hi) = (band[0].as_f64().unwrap(), band[1].as_f64().unwrap().min(100.0));
+    for w in attune::lti::log_grid(lo, hi, 60) {
+        let (a, b) = (model.freqresp(w), truth.freqresp(w));
+        assert!(
+            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
+            "ω {w}: {} dB, {}°",
+            db(a) - db(b),
+            phase_err(a, b)
+        );
+    }
+    // An injection column with --excitation forced is a contradiction.
+    let out = common::tune()
+        .arg("identify")
+        .arg(&csv)
+        .args(["--axis", "pitch", "--columns", "d=d", "--excitation", "setpoint"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("leave --excitation at auto"));
+}
+
+#[test]
+fn a_gentle_sweep_in_turbulence_with_noise_and_a_dropout_is_identified_within_the_bounds() {
+    // 0.5 rad/s instead of 3; turbulence and gyro noise as the independent simulator flies
+    // them (gusts of 0.03 below 0.7 rad/s, 0.03 rad/s of gyro noise, three times the other
+    // tests'); and a 30 ms logging dropout in the middle of the sweep (bridged, and said).
+    // (Gusts of 0.03 with a 2 Hz corner swamp a 0.5 rad/s sweep below 20 rad/s: the band then
+    // starts there, honestly, gated or not.)
+    let mut f = Flight::reference();
+    f.chirp.0 = 0.5;
+    f.doublets.0 = 0.5;
+    f.disturbance = (0.03, 0.11);
+    f.gyro_noise = 0.03;
+    let (mut u, mut y, mut r) = f.fly();
+    for s in [&mut u, &mut y, &mut r] {
+        let keep: Vec<bool> = s.t.iter().map(|t| !(40.0..40.03).contains(t)).collect();
+        let mut k = keep.iter();
+        s.t.retain(|_| *k.next().unwrap());
+        let mut k = keep.iter();
+        s.v.retain(|_| *k.next().unwrap());
+    }
+    let (sig, rep) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    assert!(!rep.bridged.is_empty(), "the dropout is reported");
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(id.unsupported.is_none(), "{:?}", id.unsupported);
+    let m = id.model.as_ref().unwrap();
+    let truth = f.logged_response();
+    let (lo, hi) = id.band.unwrap();
+    eprintln!(
+        "gentle: band {lo:.1}-{hi:.1}, {}/{}, delay {:.2} ms, {:?}",
+        m.order.poles,
+        m.order.zeros,
+        m.model.delay() * 1e3,
+        id.verdict
+    );
+    assert!(lo <= 15.0 && hi >= 80.0, "band {lo}-{hi}");
+    // Known miss, left visible: at the band's bottom, where this gentle sweep's coherence is
+    // lowest, the model is 1.5 dB and 10° off at 10.6 rad/s (0.9 dB, 5° at 13 rad/s); from
+    // 15 rad/s up it is within 0.5 dB and 3°. The bottom is held at its measured size so that
+    // it cannot get worse unnoticed.
+    for w in attune::lti::log_grid(lo, hi.min(100.0), 60) {
+        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
+        let (e_db, e_deg) = ((db(a) - db(b)).abs(), phase_err(a, b));
+        let (max_db, max_deg) = if w < 15.0 { (1.6, 11.0) } else { (1.0, 5.0) };
+        assert!(e_db < max_db && e_deg < max_deg, "ω {w}: {e_db} dB, {e_deg}°");
+    }
+}

@@ -85,6 +85,13 @@ impl Flight {
     /// Flies it: `(u, y, r)` as logged (u and y stamped at the gyro sample, r at its
     /// publication).
     pub fn fly(&self) -> (Series, Series, Series) {
+        let (u, y, r, _) = self.fly_with_injection();
+        (u, y, r)
+    }
+
+    /// Flies it: `(u, y, r, d)` with `d` the torque injection as an identification mode logs it
+    /// (zero without [`Flight::torque_sweep`]), at u's stamps.
+    pub fn fly_with_injection(&self) -> (Series, Series, Series, Series) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let h = 1.0 / self.rate_hz;
         let mut plant = AxisDynamics::new(&self.plant, self.plant_delay + self.compute_delay, h).unwrap();
@@ -101,6 +108,7 @@ impl Flight {
         let mut sweep_now = 0.0;
         let n = (self.duration * self.rate_hz) as usize;
         let (mut u_log, mut y_log, mut r_log) = (Series::default(), Series::default(), Series::default());
+        let mut d_log = Series::default();
         let (amp, f0, f1, len) = self.chirp;
         for k in 0..n {
             let t = k as f64 * h;
@@ -148,6 +156,8 @@ impl Flight {
             let stamp = t + self.jitter * rng.random_range(-1.0..1.0);
             u_log.t.push(stamp);
             u_log.v.push(u);
+            d_log.t.push(stamp);
+            d_log.v.push(injected);
             y_log.t.push(stamp);
             y_log.v.push(wf);
             // Coloured disturbance torque at the plant input.
@@ -155,7 +165,7 @@ impl Flight {
             plant.step(u + dist);
             theta += w_true * h;
         }
-        (u_log, y_log, r_log)
+        (u_log, y_log, r_log, d_log)
     }
 }
 

@@ -92,6 +92,12 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
     if is_ulog && a.columns.is_some() {
         return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
     }
+    let maps_d = a.columns.as_deref().is_some_and(|c| c.split(',').any(|i| i.trim().starts_with("d=")));
+    if maps_d && a.excitation != crate::cli::ExcitationArg::Auto {
+        return Err(bad_input(
+            "--columns d=... gives the logged injection, which is the instrument: leave --excitation at auto",
+        ));
+    }
     let opts = IdentifyOptions { band, order, delay, excitation: a.excitation.into(), ..IdentifyOptions::default() };
     Ok(Config { a, axis: a.axis.into(), opts, is_ulog })
 }
@@ -103,14 +109,28 @@ pub fn run(c: Config) -> Result<Exit> {
     let (u, y, r, mut src) =
         if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
     let truncated = src.warnings.iter().find(|w| w.contains("does not end cleanly")).cloned();
-    let (sig, rep) = uniform(&u, &y, r.as_ref(), a.from.unwrap_or(f64::NEG_INFINITY), a.to.unwrap_or(f64::INFINITY))
-        .map_err(|e| {
-            let why = match &e {
-                attune::Error::InvalidArgument(m) => m.clone(),
-                other => other.to_string(),
-            };
-            bad_input(format!("{}: {why}{}", a.log.display(), truncated.map(|t| format!(" ({t})")).unwrap_or_default()))
-        })?;
+    // A logged injection is the instrument: it is the sweep itself.
+    let mut opts = opts;
+    let instrument = match src.injection.take() {
+        Some(d) => {
+            opts.excitation = attune::ident::Excitation::Injection;
+            Some(d)
+        }
+        None => r,
+    };
+    let (sig, rep) =
+        uniform(&u, &y, instrument.as_ref(), a.from.unwrap_or(f64::NEG_INFINITY), a.to.unwrap_or(f64::INFINITY))
+            .map_err(|e| {
+                let why = match &e {
+                    attune::Error::InvalidArgument(m) => m.clone(),
+                    other => other.to_string(),
+                };
+                bad_input(format!(
+                    "{}: {why}{}",
+                    a.log.display(),
+                    truncated.map(|t| format!(" ({t})")).unwrap_or_default()
+                ))
+            })?;
     let mut warnings = std::mem::take(&mut src.warnings);
     let mut notes = vec![format!(
         "resampled onto the input's {} Hz (rates: {})",

@@ -51,8 +51,10 @@ pub struct IdentifyArgs {
     /// uses the direct estimate.
     #[arg(long, value_enum, default_value_t = ExcitationArg::Auto)]
     pub excitation: ExcitationArg,
-    /// CSV column names: time=..,u=..,y=..,r=.. (defaults time_s, u, y, r).
-    #[arg(long, value_name = "time=..,u=..,y=..,r=..")]
+    /// CSV column names: time=..,u=..,y=..,r=..,d=.. (defaults time_s, u, y, r). d, when mapped, is
+    /// the logged injection signal (the sweep added to the command, as an identification mode
+    /// logs it): it becomes the instrument, Φ_dy/Φ_du.
+    #[arg(long, value_name = "time=..,u=..,y=..,r=..,d=..")]
     pub columns: Option<String>,
     /// Write the model file (what `tune` reads); `-` writes it to standard output, and the report
     /// then goes to standard error.

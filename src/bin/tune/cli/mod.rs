@@ -4,7 +4,7 @@ mod identify;
 mod simulate;
 mod sweep;
 
-pub use identify::IdentifyArgs;
+pub use identify::{ExcitationArg, IdentifyArgs};
 pub use simulate::SimulateArgs;
 pub use sweep::{SweepArgs, SweepFormat};
 
