@@ -291,3 +291,21 @@ fn regression_emit_dash_is_standard_output_not_a_file_named_dash() {
     assert!(text.contains("MC_PITCHRATE_P"), "{text}");
     assert!(!dir.path().join("-").exists(), "a file named - was written");
 }
+
+#[test]
+fn regression_an_absurd_torque_scale_is_one_line_naming_the_key() {
+    // `torque_nm_per_unit = 1e-300` printed a 388-character bounds message without the key.
+    let dir = tempfile::tempdir().unwrap();
+    let m = dir.path().join("tq.toml");
+    std::fs::write(
+        &m,
+        "axis = \"pitch\"\ninput = \"torque\"\ntorque_nm_per_unit = 1e-300\n[tf]\nnum = [9216.69, 23244.8]\n\
+         den = [1.0, 20.8856, 110.458, 860.449]\ndelay = 0.006943\n",
+    )
+    .unwrap();
+    let out = tune().args(["--arch", "cascade", "--req", "lbw"]).arg(&m).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let line = err.lines().next().unwrap();
+    assert!(line.contains("torque_nm_per_unit") && line.len() < 250, "{line}");
+}

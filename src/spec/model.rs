@@ -222,7 +222,25 @@ impl Model {
                 InputKind::Normalized
             }
             Some("torque") => InputKind::Torque {
-                nm_per_unit: doc.torque_nm_per_unit.map(|x| positive("torque_nm_per_unit", x)).transpose()?,
+                nm_per_unit: doc
+                    .torque_nm_per_unit
+                    .map(|x| {
+                        let x = positive("torque_nm_per_unit", x)?;
+                        // From a 50 g whoop (about 1e-3 N·m per unit) to a heavy-lift octocopter
+                        // (about 100): outside 1e-6 to 1e4 it is a unit or exponent slip.
+                        if !(1e-6..=1e4).contains(&x) {
+                            return Err(SpecError::new(
+                                "torque_nm_per_unit",
+                                format!(
+                                    "{} N·m per unit of normalised command is outside 1e-6 to 1e4 (a multirotor's is \
+                                     about 1e-3 to 100): check the unit and the exponent",
+                                    crate::fmt_short(x, 3)
+                                ),
+                            ));
+                        }
+                        Ok(x)
+                    })
+                    .transpose()?,
             },
             Some(other) => {
                 return Err(SpecError::new(
