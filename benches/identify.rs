@@ -1,7 +1,7 @@
 //! `tune identify`'s numerics on 120 s of 1 kHz closed-loop data: resampling, the composite
 //! spectra and the fit over every candidate order.
 
-#[path = "../tests/common/flight.rs"]
+#[path = "../tests/it/common/flight.rs"]
 #[allow(dead_code)]
 mod flight;
 

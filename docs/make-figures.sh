@@ -26,9 +26,9 @@ $T analyze --req lbw --compare "$out/paper/C_L.toml" "$out/paper/C_L_D0.toml" "$
 # Three axes (illustrative roll and yaw models), one gains file.
 $T --arch cascade --req hbw --req-yaw lbw --roll data/roll.toml --pitch data/pitch.toml --yaw data/yaw.toml \
    -o "$out/quad/quad.toml"
-# Identification from the simulated flight (tests/common/flight.rs): Figs 6 and 7.
+# Identification from the simulated flight (tests/it/common/flight.rs): Figs 6 and 7.
 mkdir -p "$out/identify"
-ATTUNE_FLIGHT_LOG="$PWD/target/flight.ulg" cargo test --release -q --test identify write_flight_logs -- --ignored > /dev/null
+ATTUNE_FLIGHT_LOG="$PWD/target/flight.ulg" cargo test --release -q --test it identify::write_flight_logs -- --ignored > /dev/null
 $T identify target/flight.ulg --axis pitch --from 4 --to 96 --plot "$out/identify" > "$out/identify/report.txt"
 # Nonlinear validation on SO(3): the paper's large doublet with C_H, and G_L's sweep.
 mkdir -p "$out/sim"

@@ -22,8 +22,8 @@ def sh(cmd):
     r = subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True)
     return r.stdout + r.stderr
 
-# The simulated flight of the identification example (tests/common/flight.rs, seeded).
-subprocess.run(["cargo", "test", "--release", "-q", "--test", "identify", "write_flight_logs", "--", "--ignored"],
+# The simulated flight of the identification example (tests/it/common/flight.rs, seeded).
+subprocess.run(["cargo", "test", "--release", "-q", "--test", "it", "identify::write_flight_logs", "--", "--ignored"],
                cwd=root, env=dict(env, ATTUNE_FLIGHT_LOG=os.path.join(work, "flight.ulg")), capture_output=True)
 sh("tune --arch cascade --req hbw data/pitch.toml -o c_h.toml")
 sh("tune analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,kr=12.5 data/pitch.toml -o C_H.toml")

@@ -27,7 +27,7 @@
 //! * the rate loop's zero-order hold is half a sample of delay, `1/(2·IMU_GYRO_RATEMAX)`, plus
 //!   the computation delay `compute_delay_ms` (default 0: the model's delay should hold the
 //!   latency from gyro sample to motor command); the error of this approximation against the
-//!   exact sampled loop is measured in `tests/autopilot_profiles.rs` and `docs/autopilots.md`;
+//!   exact sampled loop is measured in `tests/it/autopilot_profiles.rs` and `docs/autopilots.md`;
 //! * the attitude loop runs at the estimator's rate, taken as `IMU_INTEG_RATE` (an assumption,
 //!   not verified in the code); its hold is half a sample of delay on the rate target, as a
 //!   first-order Padé approximant;

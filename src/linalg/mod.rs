@@ -12,7 +12,7 @@
 //! * [`hessenberg`]: Householder reduction `A = Q H Qᵀ`, optionally accumulating `Q`. nalgebra's
 //!   `Hessenberg` is about twice as fast (3.2 against 7.1 µs at n = 16, 20 against 40 µs at
 //!   n = 32, `benches/kernels.rs`), but with it the seeded 200-model double-double check of the
-//!   H∞ norm (`tests/hinf_hard.rs`) worsens from 6.9e-10 to 2.0e-8 relative on its hardest case
+//!   H∞ norm (`tests/it/hinf_hard.rs`) worsens from 6.9e-10 to 2.0e-8 relative on its hardest case
 //!   (ζ = 1e-4 in coordinates of condition 1e3); the reduction is a small share of a norm, so
 //!   accuracy wins,
 //! * [`hqr`]: eigenvalues of an upper Hessenberg matrix by the Francis double-shift QR

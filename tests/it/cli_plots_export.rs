@@ -1,6 +1,6 @@
 //! Figures (`--plot`), autopilot export (`--emit`) and three-axis tuning through the binary.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use predicates::prelude::*;

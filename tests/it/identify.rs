@@ -1,7 +1,7 @@
 //! `tune identify` (issue 14): simulated PX4-like closed-loop flights, identified and checked
 //! against the plant that flew.
 
-mod common;
+use crate::common;
 
 use attune::arch::{Arch, ControlLaw, Gains};
 use attune::ident::{frequency_response, identify, uniform, IdentifyOptions, Method, SpectraOptions};

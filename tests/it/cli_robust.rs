@@ -2,7 +2,7 @@
 //! on `data/pitch-uncertain.toml`: the reference pitch model (`data/pitch.toml`, fitted to the
 //! paper's Tables 3–4) with its gain within ±20 % and its delay within ±50 %.
 
-mod common;
+use crate::common;
 
 use common::{tune, tune_json as json};
 use serde_json::Value;

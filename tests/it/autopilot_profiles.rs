@@ -1,7 +1,7 @@
 //! Autopilot profiles (issue 13): the loop that flies is the loop that is tuned, checked and
 //! exported.
 
-mod common;
+use crate::common;
 
 use attune::autopilot::{Included, Profile, ProfileSpec};
 use attune::linalg::C64;

@@ -2,7 +2,7 @@
 //! that cannot fly, tuned designs hold on the exact delay, hostile coefficients are refused,
 //! and inputs that look wrong are warned about.
 
-mod common;
+use crate::common;
 
 use common::{tune, tune_json};
 

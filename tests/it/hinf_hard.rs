@@ -1,8 +1,8 @@
 //! The H∞ norm on the cases an independent review found it to miss (issue 11 §1), each against
-//! a double-double evaluation of the same realisation (`tests/common/dd.rs`), and a property
+//! a double-double evaluation of the same realisation (`tests/it/common/dd.rs`), and a property
 //! test over ill-conditioned realisations.
 
-mod common;
+use crate::common;
 
 use attune::linalg::C64;
 use attune::lti::{feedback, pade_ss, series, StateSpace, TransferFunction};

@@ -1,6 +1,6 @@
 //! `tune simulate` through the binary.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use predicates::prelude::*;

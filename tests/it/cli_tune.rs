@@ -1,6 +1,6 @@
 //! `tune` and `tune analyze` through the real binary: outputs, round trips, errors, exit codes.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use predicates::prelude::*;

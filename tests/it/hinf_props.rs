@@ -2,7 +2,7 @@
 //! invariance under similarity transforms and tf→ss→tf round trips, and no wrong finite value
 //! next to the imaginary axis.
 
-mod common;
+use crate::common;
 
 use attune::lti::{sigma_max, FreqResponse, StateSpace, TransferFunction};
 use attune::norm::{hinf_norm, refine_peak, HinfOptions, Stability};

@@ -1,6 +1,6 @@
 //! `tune norm` through the real binary.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use predicates::prelude::*;

@@ -5,7 +5,7 @@
 //! seeded noise (0.3 dB / 2° on 90 % of the points, 4 dB / 25° with coherence below 0.6 on the
 //! rest), both written by `cargo run --release --example make_frd`.
 
-mod common;
+use crate::common;
 
 use common::{tune, tune_json as json};
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! `tune sweep` through the real binary: determinism across threads and shards, resume after
 //! a kill, failing cases as rows, formats, plots and errors.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use predicates::prelude::*;

@@ -3,7 +3,7 @@
 //! once found only after the work (a report printed, files written, then the error), by an
 //! adversarial review of the binary.
 
-mod common;
+use crate::common;
 
 use common::tune;
 use std::path::{Path, PathBuf};
