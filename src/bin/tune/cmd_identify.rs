@@ -212,7 +212,8 @@ pub fn run(c: Config) -> Result<Exit> {
         if let Some(p) = &a.frd {
             outputs.push((p.clone(), frd_csv(&id).into_bytes()));
         }
-        crate::io::write_all_atomic(&outputs)?;
+        let refs: Vec<(&Path, &[u8])> = outputs.iter().map(|(p, c)| (p.as_path(), c.as_slice())).collect();
+        crate::io::write_all_atomic(&refs)?;
         if let Some(dir) = &a.plot {
             eprintln!(
                 "wrote {} to {}",

@@ -29,44 +29,14 @@ fn lower(e: &std::io::Error) -> String {
 /// as `/dev/null` or `/dev/full`, a FIFO — is written to directly (a rename would replace the
 /// device node); a directory is refused.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let resolved = resolve_links(path)?;
-    if let Ok(meta) = std::fs::metadata(&resolved) {
-        if meta.is_dir() {
-            return Err(bad_input(format!("{}: is a directory; give a file name", path.display())));
-        }
-        if !meta.is_file() {
-            let res = std::fs::OpenOptions::new().write(true).open(&resolved).and_then(|mut f| {
-                f.write_all(contents)?;
-                f.flush()
-            });
-            return res.map_err(|e| failure(format!("{}: cannot write: {}", path.display(), lower(&e))));
-        }
-    }
-    let path = resolved.as_path();
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let res = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = res {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(failure(format!("{}: cannot write: {}", path.display(), lower(&e))));
-    }
-    Ok(())
+    write_all_atomic(&[(path, contents)])
 }
 
 /// Writes every `(path, contents)` of a run or none of them: devices (`/dev/null`, `/dev/full`)
 /// are written first, then each file to a temporary file beside it, flushed and synced; only
 /// when all of that succeeded are the temporary files renamed over their targets. A failure
 /// anywhere removes the temporary files, and no target is touched.
-pub fn write_all_atomic(outputs: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+pub fn write_all_atomic(outputs: &[(&Path, &[u8])]) -> Result<()> {
     let mut staged: Vec<(PathBuf, PathBuf, &Path)> = Vec::new();
     let cleanup = |staged: &[(PathBuf, PathBuf, &Path)]| {
         for (tmp, _, _) in staged {
@@ -74,9 +44,9 @@ pub fn write_all_atomic(outputs: &[(PathBuf, Vec<u8>)]) -> Result<()> {
         }
     };
     // Devices first: their writes are the ones that can fail late (a full device).
-    let mut order: Vec<&(PathBuf, Vec<u8>)> = outputs.iter().collect();
+    let mut order: Vec<&(&Path, &[u8])> = outputs.iter().collect();
     order.sort_by_key(|(p, _)| std::fs::metadata(p).map(|m| m.is_file() || m.is_dir()).unwrap_or(true));
-    for (path, contents) in order {
+    for &(path, contents) in order {
         let resolved = resolve_links(path)?;
         match std::fs::metadata(&resolved) {
             Ok(meta) if meta.is_dir() => {

@@ -1,7 +1,6 @@
 //! `--plot DIR`: the figures of issue 4, written as SVG files.
 
 use crate::exit::{bad_input, failed};
-use crate::io::write_atomic;
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{ControlLaw, Gains};
@@ -140,15 +139,10 @@ pub fn render_figures(dir: &Path, figures: &[(&str, Figure)]) -> Result<Vec<(Pat
 }
 
 /// The one figure tail of every subcommand: creates `dir`, renders each figure to SVG and
-/// writes it atomically as `dir/name`; returns the files written.
+/// writes them all atomically together as `dir/name`; returns the files written.
 pub fn write_figures(dir: &Path, figures: &[(&str, Figure)]) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| failed(format!("{}: cannot create directory", dir.display())))?;
-    let mut written = Vec::new();
-    for (name, fig) in figures {
-        let svg = render_svg(fig).with_context(|| failed(name))?;
-        let path = dir.join(name);
-        write_atomic(&path, svg.as_bytes())?;
-        written.push(path);
-    }
-    Ok(written)
+    let files = render_figures(dir, figures)?;
+    let refs: Vec<(&Path, &[u8])> = files.iter().map(|(p, c)| (p.as_path(), c.as_slice())).collect();
+    crate::io::write_all_atomic(&refs)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }
