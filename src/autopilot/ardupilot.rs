@@ -25,6 +25,7 @@ use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements};
 use crate::axis::Axis;
 use crate::error::Result;
+use crate::loops::sampled::{SampledLaw, Sampling};
 
 /// Known releases.
 pub const VERSIONS: &[&str] = &["4.4", "4.5", "4.6"];
@@ -126,6 +127,21 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rat(axis, "FF")));
     }
     let rmax = p.get(rate_max_name(axis));
+    // Copter's fast loop runs the rate controller before the attitude update: the target is
+    // the one computed a loop earlier.
+    notes.push(format!(
+        "as sampled: AC_PID at {} Hz, the rate target one loop late (rate controller before attitude update)",
+        crate::fmt_short(rate_hz, 4)
+    ));
+    let sampling = Sampling {
+        rate_hz,
+        attitude_every: 1,
+        latency: (1, 1),
+        compute_delay: compute,
+        hold_in_model: included.sampling,
+        sensor_filter: rate_filter,
+        law: SampledLaw::ArduPilot { fltt_hz: ft, flte_hz: fe, fltd_hz: fd },
+    };
     Ok(LoopModel {
         elements: LoopElements {
             rate_filter,
@@ -141,5 +157,6 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(p.get(&rat(axis, "IMAX"))),
         notes,
+        sampling,
     })
 }

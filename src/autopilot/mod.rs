@@ -104,6 +104,8 @@ pub struct LoopModel {
     pub integrator_limit: Option<f64>,
     /// How each element was modelled, for the report.
     pub notes: Vec<String>,
+    /// How the autopilot samples the loop: the check of every design in this loop.
+    pub sampling: crate::loops::sampled::Sampling,
 }
 
 impl LoopModel {

@@ -41,6 +41,7 @@ use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements, Notch};
 use crate::axis::Axis;
 use crate::error::Result;
+use crate::loops::sampled::{SampledLaw, Sampling};
 
 /// Known releases.
 pub const VERSIONS: &[&str] = &["1.13", "1.14", "1.15", "1.16", "1.17"];
@@ -196,6 +197,23 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     }
     let rmax = p.get(&rate_name(axis, "MAX"));
     let ilim = p.get(int_lim_name(axis));
+    // The attitude loop publishes every round(rate/att) rate steps; the rate loop consumes the
+    // setpoint in the same step or the next, as the scheduler runs the two modules.
+    let attitude_every = ((rate_hz / att_hz).round() as usize).max(1);
+    notes.push(format!(
+        "as sampled: rate loop every {} ms, attitude loop every {attitude_every} rate step(s), its setpoint used 0-1 \
+         rate step later (both checked)",
+        crate::fmt_short(1e3 / rate_hz, 4)
+    ));
+    let sampling = Sampling {
+        rate_hz,
+        attitude_every,
+        latency: (0, 1),
+        compute_delay: compute,
+        hold_in_model: included.sampling,
+        sensor_filter: rate_filter,
+        law: SampledLaw::Px4 { deriv_filter, torque_cutoff_hz: output_filter.lowpass1.map(|w| w / rad(1.0)) },
+    };
     Ok(LoopModel {
         elements: LoopElements { rate_filter, target_filter, output_filter, ..LoopElements::NONE },
         deriv_filter,
@@ -205,5 +223,6 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(ilim),
         notes,
+        sampling,
     })
 }

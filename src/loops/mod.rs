@@ -11,6 +11,7 @@ pub mod closed_loop;
 pub mod nyquist;
 pub mod plant;
 pub mod point;
+pub mod sampled;
 
 pub use closed_loop::closed_loop;
 pub use plant::{AngleResponse, AxisPlant, DelayModel};

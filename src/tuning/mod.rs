@@ -14,7 +14,7 @@ pub use crate::loops::{loop_point, loop_point_with_gradient, LoopGradient, LoopP
 pub use crate::loops::{AngleResponse, AxisPlant, DelayModel};
 pub use optimizer::{SqpOptions, Termination};
 pub use param::Param;
-pub use problem::{Channel, ChannelNorm, Norms, Peak, Problem, DEFAULT_PADE};
+pub use problem::{Channel, ChannelNorm, Norms, Peak, Problem, SampledCheck, DEFAULT_PADE};
 pub use tune::{
     analyze, heuristic_gains, multistart, nominal_gains, requested_bandwidth, tune, Analysis, MultiStart, Outcome,
     StartSummary, TuneOptions, TuneResult,

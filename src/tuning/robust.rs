@@ -117,6 +117,8 @@ pub struct Family<'a> {
     pub pade: usize,
     /// A delay added to every member after its own (an autopilot's sampling), in seconds.
     pub extra_delay: f64,
+    /// How the autopilot samples the loop: every member is also checked as sampled.
+    pub sampling: Option<crate::loops::sampled::Sampling>,
 }
 
 impl Family<'_> {
@@ -129,7 +131,13 @@ impl Family<'_> {
         let (_, base) =
             self.bases.get(m.base).ok_or_else(|| Error::InvalidArgument(format!("no base plant {}", m.base)))?;
         let plant = if m.gain == 1.0 && m.delay.is_none() { base.clone() } else { base.perturbed(m.gain, m.delay)? };
-        Problem::new(plant.with_extra_delay(self.extra_delay)?, self.law, self.ws, self.wr, self.pade)
+        let check = self
+            .sampling
+            .as_ref()
+            .filter(|_| !plant.is_measured())
+            .map(|s| super::SampledCheck { plant: plant.clone(), sampling: s.clone() });
+        Problem::new(plant.with_extra_delay(self.extra_delay)?, self.law, self.ws, self.wr, self.pade)?
+            .with_sampling(check)
     }
 
     /// The synthesis members (`samples` per range).
@@ -294,8 +302,19 @@ fn member_norms(family: &Family, members: &[MemberSpec], gains: &Gains) -> Resul
     members
         .par_iter()
         .map(|m| {
-            let n = family.problem(m)?.norms(&gains.values, &[], &[])?;
-            Ok(if n.stable { (n.js.value, n.jr.value) } else { (f64::INFINITY, f64::INFINITY) })
+            let p = family.problem(m)?;
+            let n = p.norms(&gains.values, &[], &[])?;
+            if !n.stable {
+                return Ok((f64::INFINITY, f64::INFINITY));
+            }
+            // As the autopilot samples the loop, when it does: the worse of the two.
+            match &p.sampled {
+                Some(c) => {
+                    let f = c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?;
+                    Ok(if f.stable { (n.js.value.max(f.js), n.jr.value.max(f.jr)) } else { (f64::INFINITY, f64::INFINITY) })
+                }
+                None => Ok((n.js.value, n.jr.value)),
+            }
         })
         .collect()
 }

@@ -3,6 +3,7 @@
 use super::optimizer::{LocalResult, LocalRun, SqpOptions, Termination};
 use super::param::{Param, DEFAULT_BOUNDS};
 use super::problem::Problem;
+use crate::loops::sampled::SampledFigures;
 use crate::arch::{Arch, Gains};
 use crate::error::{Error, Result};
 use crate::linalg::C64;
@@ -88,6 +89,9 @@ pub struct Analysis {
     /// resolution of the eigenvalues (stability undecided in double precision, so not
     /// certified): that pole. `None` when stable, or when a pole is certainly unstable.
     pub axis_pole: Option<C64>,
+    /// The loop as the autopilot samples it ([`Problem::sampled`]), when the problem has one and
+    /// the continuous loop is stable.
+    pub sampled: Option<SampledFigures>,
 }
 
 /// What a design amounts to, in one word: the classification every report and exit status
@@ -108,7 +112,7 @@ pub enum Outcome {
 impl Analysis {
     /// The design's [`Outcome`].
     pub fn outcome(&self) -> Outcome {
-        if !self.stable {
+        if !self.stable || self.sampled.is_some_and(|f| !f.stable) {
             Outcome::Unstable
         } else if !self.feasible() {
             Outcome::Infeasible
@@ -135,13 +139,19 @@ impl Analysis {
             .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    /// Stable, `J_R ≤ 1 + FEAS_TOL` on the Padé model and with the exact delay, and the disk
-    /// margin (when required) kept: a design that may fly.
+    /// Stable, `J_R ≤ 1 + FEAS_TOL` on the Padé model, with the exact delay and in the loop as
+    /// the autopilot samples it, and the disk margin (when required) kept: a design that may fly.
     pub fn feasible(&self) -> bool {
         self.stable
             && self.jr <= 1.0 + FEAS_TOL
             && (!self.jr_exact.is_finite() || self.jr_exact <= 1.0 + FEAS_TOL)
             && self.disk_ok
+            && self.sampled_ok()
+    }
+
+    /// The loop as sampled (when checked) is stable with `J_R ≤ 1 + FEAS_TOL`.
+    pub fn sampled_ok(&self) -> bool {
+        self.sampled.is_none_or(|f| f.stable && f.jr <= 1.0 + FEAS_TOL)
     }
 }
 
@@ -164,6 +174,9 @@ pub struct TuneResult {
     pub best_start: Option<usize>,
     /// How many starts ended feasible.
     pub feasible_starts: usize,
+    /// The factor `W_R` was scaled by so that the loop as the autopilot samples it meets
+    /// `J_R ≤ 1` (1: not scaled).
+    pub wr_factor: f64,
 }
 
 impl TuneResult {
@@ -266,6 +279,11 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
     let mut poles: Vec<PoleInfo> = loop_poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
     poles.sort_by(|a, b| a.omega_n.partial_cmp(&b.omega_n).unwrap_or(std::cmp::Ordering::Equal));
     let (js, jr) = (n.js.value, n.jr.value);
+    let sampled = match &problem.sampled {
+        Some(c) if stable => Some(c.sampling.evaluate(&c.plant, &g, &problem.ws, &problem.wr)?),
+        _ => None,
+    };
+    let sampled_ok = sampled.is_none_or(|f| f.stable && f.jr <= 1.0 + FEAS_TOL);
     Ok(Analysis {
         gains: *gains,
         js,
@@ -280,11 +298,13 @@ pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
             && jr <= 1.0 + FEAS_TOL
             && (!jr_exact.is_finite() || jr_exact <= 1.0 + FEAS_TOL)
             && disk_ok
+            && sampled_ok
             && js <= 1.0,
         disk_ok,
         metrics: m,
         poles,
         axis_pole: n.axis_pole,
+        sampled,
     })
 }
 
@@ -308,22 +328,37 @@ pub fn tune_exact_delay(problem: &Problem, opts: &TuneOptions) -> Result<(Option
         if q >= crate::lti::pade::MAX_ORDER {
             break;
         }
-        let next = Problem::new(
-            problem.plant.clone(),
-            problem.law,
-            problem.ws,
-            problem.wr,
-            (q + 2).min(crate::lti::pade::MAX_ORDER),
-        )?
-        .with_disk_margin(problem.disk_alpha_min)?;
+        let next = problem.rebuilt((q + 2).min(crate::lti::pade::MAX_ORDER), problem.wr)?;
         res = tune(&next, opts)?;
         used = Some(next);
     }
-    if !exact_ok(&res) {
+    let base = used.clone().unwrap_or_else(|| problem.clone());
+    // The loop as the autopilot samples it: while it misses J_R <= 1 where the continuous loop
+    // meets it, tune again with W_R scaled up by the measured ratio of the two (J_R is linear
+    // in W_R's gain), and report the figures on the requirement's own W_R.
+    let mut factor = 1.0f64;
+    for _ in 0..SAMPLED_RETUNES {
+        let a = &res.analysis;
+        let Some(f) = a.sampled else { break };
+        if !res.feasible || !exact_ok(&res) || (f.stable && f.jr <= 1.0 + FEAS_TOL) {
+            break;
+        }
+        let ratio = if f.stable && a.jr > 0.0 { f.jr / a.jr } else { 1.25 * factor };
+        factor = (factor * 1.001).max(ratio * 1.002);
+        let wr = crate::weights::Weight::new(base.wr.k * factor, base.wr.p, base.wr.z)?;
+        let mut r = tune(&base.rebuilt(base.pade, wr)?, opts)?;
+        r.analysis = analyze(&base, &r.analysis.gains)?;
+        r.wr_factor = factor;
+        res = r;
+    }
+    if !exact_ok(&res) || !res.analysis.sampled_ok() {
         res.feasible = false;
     }
     Ok((used, res))
 }
+
+/// How many times [`tune_exact_delay`] tightens `W_R` for the sampled loop.
+pub const SAMPLED_RETUNES: usize = 5;
 
 /// Tunes the gains: multi-start SQP, best feasible start wins (ties: lowest index). The
 /// result is the same for the same inputs whether or not the starts run in parallel.
@@ -348,6 +383,7 @@ pub fn tune(problem: &Problem, opts: &TuneOptions) -> Result<TuneResult> {
         starts: ms.starts,
         best_start,
         feasible_starts,
+        wr_factor: 1.0,
     })
 }
 

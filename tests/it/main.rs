@@ -21,6 +21,7 @@ mod identify;
 mod layering;
 mod paper_regression;
 mod readme;
+mod sampled_loop;
 mod sim;
 mod ss_plants;
 mod tuning_props;

@@ -52,6 +52,13 @@ fn report<'a>(job: &'a Job, done: &'a Done, seed: u64) -> Report<'a> {
             job.problem.pade, problem.pade
         ));
     }
+    if res.wr_factor != 1.0 {
+        warnings.push(format!(
+            "tuned with W_R scaled by {} so that J_R <= 1 holds in the loop as the autopilot samples it (the \
+             continuous loop's J_R is then below 1)",
+            crate::fmt::num(res.wr_factor, 5)
+        ));
+    }
     if !res.feasible {
         warnings.push(format!(
             "no start found stabilising gains with J_R <= 1 (best: J_R = {}); widen --bound or relax the requirement",

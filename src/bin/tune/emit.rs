@@ -284,8 +284,16 @@ pub fn write(
 }
 
 fn why(a: &Analysis) -> String {
-    match a.outcome() {
-        Outcome::Unstable => "the loop is unstable".into(),
+    match (a.outcome(), a.sampled) {
+        (Outcome::Unstable, Some(f)) if a.stable && !f.stable => format!(
+            "the loop is unstable as the autopilot samples it (spectral radius {} at {} rad/s)",
+            num(f.spectral_radius, 6),
+            num(f.radius_rad_s, 4)
+        ),
+        (Outcome::Unstable, _) => "the loop is unstable".into(),
+        (_, Some(f)) if f.jr > 1.0 + attune::tuning::tune::FEAS_TOL => {
+            format!("J_R = {} > 1 as the autopilot samples the loop ({} continuous)", num(f.jr, 6), num(a.jr, 6))
+        }
         _ => format!("J_R = {} > 1 (exact delay {})", num(a.jr, 6), num(a.jr_exact, 6)),
     }
 }
@@ -294,8 +302,15 @@ fn why(a: &Analysis) -> String {
 fn figures(axis: Axis, a: &Analysis) -> String {
     let m = &a.metrics;
     let opt = |v: Option<f64>, d: usize| v.map_or("none".into(), |x| num(x, d));
+    let sampled = a.sampled.map_or(String::new(), |f| {
+        if f.stable {
+            format!(", as sampled J_S {} J_R {}", num(f.js, 5), num(f.jr, 5))
+        } else {
+            ", UNSTABLE as sampled".to_string()
+        }
+    });
     format!(
-        "{}: J_S {}, J_R {} (exact delay {}), w_DRB {} rad/s, w_T {} rad/s, GM {} dB, PM {} deg, disk margin {}",
+        "{}: J_S {}, J_R {} (exact delay {}{sampled}), w_DRB {} rad/s, w_T {} rad/s, GM {} dB, PM {} deg, disk margin {}",
         axis.name(),
         num(a.js, 5),
         num(a.jr, 5),

@@ -72,6 +72,7 @@ fn family<'a>(lf: &'a LoadedFamily, problem: &Problem, ap: Option<&Applied>) -> 
         wr: problem.wr,
         pade: problem.pade,
         extra_delay: ap.map_or(0.0, |a| a.lm.extra_delay),
+        sampling: ap.map(|a| a.lm.sampling.clone()),
     }
 }
 

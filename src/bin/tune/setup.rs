@@ -9,7 +9,7 @@ use anyhow::Result;
 use attune::arch::{Arch, ControlLaw};
 use attune::spec::requirement::BUILTIN;
 use attune::spec::{parse_frd_csv, Dynamics, Model, Requirement};
-use attune::tuning::{AxisPlant, Problem};
+use attune::tuning::{AxisPlant, Problem, SampledCheck};
 use std::path::{Path, PathBuf};
 
 /// Resolves `--req`: a shipped name, or a requirement file.
@@ -145,6 +145,7 @@ pub fn build_problem(
     if !(1..=10).contains(&args.lp.pade) {
         return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.lp.pade)));
     }
+    let raw = plant;
     let (law, plant) = match ap {
         None => {
             let law = paper_law(arch, args.lp.deriv_filter)?;
@@ -165,7 +166,14 @@ pub fn build_problem(
     };
     Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
         .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
+        .and_then(|p| p.with_sampling(ap.and_then(|a| sampled_check(raw, a))))
         .with_context(|| bad(model_path.display()))
+}
+
+/// The check of the loop as the autopilot samples it (none for measured data, which have no
+/// state-space model to sample).
+pub fn sampled_check(plant: &AxisPlant, ap: &crate::autopilot::Applied) -> Option<SampledCheck> {
+    (!plant.is_measured()).then(|| SampledCheck { plant: plant.clone(), sampling: ap.lm.sampling.clone() })
 }
 
 /// The paper's law with `--deriv-filter N` (checked: N > 0, finite).

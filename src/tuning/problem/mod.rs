@@ -22,6 +22,7 @@ use super::plant::{AngleResponse, AxisPlant, DelayModel};
 use crate::arch::ControlLaw;
 use crate::error::{Error, Result};
 use crate::linalg::C64;
+use crate::loops::sampled::Sampling;
 use crate::lti::{log_grid, series, StateSpace};
 use crate::norm::{hinf_norm, refine_peak_tol, HinfNorm, HinfOptions};
 use crate::weights::Weight;
@@ -109,6 +110,18 @@ pub struct Problem {
     /// Per grid point, the gain-independent factors of the loops.
     grid_pts: Vec<GridPoint>,
     hinf: HinfOptions,
+    /// The loop as an autopilot samples it, checked by [`super::tune::analyze`].
+    pub sampled: Option<SampledCheck>,
+}
+
+/// An autopilot's sampled loop around a problem: the plant without the sampling delay the
+/// problem's plant carries, and how the autopilot samples it ([`crate::loops::sampled`]).
+#[derive(Clone, Debug)]
+pub struct SampledCheck {
+    /// The model's plant (its own delay only).
+    pub plant: AxisPlant,
+    /// The autopilot's sampling.
+    pub sampling: Sampling,
 }
 
 /// How a problem's norms and stability are decided. Every method that differs between a model
@@ -189,6 +202,7 @@ impl Problem {
             grid,
             grid_pts,
             hinf: HinfOptions::default(),
+            sampled: None,
         })
     }
 
@@ -202,6 +216,24 @@ impl Problem {
         }
         self.disk_alpha_min = alpha_min;
         Ok(self)
+    }
+
+    /// Adds the check of the loop as an autopilot samples it: `plant` is the model's plant,
+    /// without the half sample the problem's own plant adds for the hold.
+    pub fn with_sampling(mut self, check: Option<SampledCheck>) -> Result<Problem> {
+        if let Some(c) = &check {
+            c.sampling.validate()?;
+        }
+        self.sampled = check;
+        Ok(self)
+    }
+
+    /// The same problem at another Padé order, or with another `W_R` (the disk margin and the
+    /// sampled check kept).
+    pub fn rebuilt(&self, pade: usize, wr: Weight) -> Result<Problem> {
+        Problem::new(self.plant.clone(), self.law, self.ws, wr, pade)?
+            .with_disk_margin(self.disk_alpha_min)?
+            .with_sampling(self.sampled.clone())
     }
 
     /// The constraint value of a design: `max(J_R, J_D)` (≤ 1 is feasible).

@@ -139,6 +139,22 @@ impl Report<'_> {
         if let Some(e) = &self.extra {
             v[e.json_key] = e.json.clone();
         }
+        if let (Some(f), Some(c)) = (a.sampled, self.problem.sampled.as_ref()) {
+            v["sampled"] = json!({
+                "js": fin(f.js),
+                "jr": fin(f.jr),
+                "js_peak_rad_s": f.js_peak_rad_s,
+                "jr_peak_rad_s": f.jr_peak_rad_s,
+                "stable": f.stable,
+                "spectral_radius": f.spectral_radius,
+                "radius_rad_s": f.radius_rad_s,
+                "jr_worst_latency_steps": f.latency,
+                "hold_delay_s": f.delay,
+                "rate_hz": c.sampling.rate_hz,
+                "attitude_every": c.sampling.attitude_every,
+                "latency_steps": [c.sampling.latency.0, c.sampling.latency.1],
+            });
+        }
         if let (Some(verdict), true) = (self.problem.measured_verdict(&a.gains.values), v["measured"].is_object()) {
             v["measured"]["nyquist"] = json!(match verdict {
                 Verdict::Stable => "stable".to_string(),

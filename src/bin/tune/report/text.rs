@@ -4,6 +4,7 @@ use super::Report;
 use crate::fmt::num;
 use attune::metrics::PoleInfo;
 use attune::tuning::nyquist::Verdict;
+use attune::loops::sampled::{SampledFigures, Sampling};
 use attune::tuning::tune::FEAS_TOL;
 
 impl Report<'_> {
@@ -35,6 +36,9 @@ impl Report<'_> {
         {
             let how = if measured { "on the data grid".to_string() } else { format!("exact delay {}", num(e, 6)) };
             s += &format!("{name}        {:<10} ({how}), peak {}\n", num(v, 6), peak(w));
+        }
+        if let (Some(f), Some(c)) = (a.sampled, self.problem.sampled.as_ref()) {
+            s += &format!("sampled    {}\n", sampled_text(&f, &c.sampling));
         }
         let bw = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{} rad/s", num(v, 4)));
         let asked = match self.requirement.sensitivity {
@@ -110,6 +114,18 @@ impl Report<'_> {
                 num(a.jr_exact, 6),
                 num(a.jr, 6)
             )
+        } else if let Some(f) = a.sampled.filter(|f| !f.stable) {
+            format!(
+                "UNSTABLE as the autopilot samples the loop: spectral radius {} at {} rad/s",
+                num(f.spectral_radius, 6),
+                num(f.radius_rad_s, 4)
+            )
+        } else if let Some(f) = a.sampled.filter(|f| f.jr > 1.0 + FEAS_TOL) {
+            format!(
+                "J_R = {} > 1 as the autopilot samples the loop ({} continuous): control-moderation constraint violated",
+                num(f.jr, 6),
+                num(a.jr, 6)
+            )
         } else if !a.disk_ok {
             format!(
                 "disk margin α = {} below the required {}: margin requirement violated",
@@ -153,6 +169,34 @@ impl Report<'_> {
         }
         s
     }
+}
+
+/// `J_S 1.0712, J_R 0.9571 at 400 Hz (attitude every 2 steps, latency 0-1 step; worst 1)`.
+pub fn sampled_text(f: &SampledFigures, s: &Sampling) -> String {
+    let how = format!(
+        "{} Hz, exact hold and {} ms delay, attitude loop every {} step(s), setpoint {} step(s) late",
+        num(s.rate_hz, 4),
+        num(f.delay * 1e3, 4),
+        s.attitude_every,
+        if s.latency.0 == s.latency.1 { s.latency.0.to_string() } else { format!("{}-{}", s.latency.0, s.latency.1) }
+    );
+    if !f.stable {
+        return format!(
+            "UNSTABLE ({how}): spectral radius {} at {} rad/s, latency {}",
+            num(f.spectral_radius, 6),
+            num(f.radius_rad_s, 4),
+            f.latency
+        );
+    }
+    let at = |w: Option<f64>| w.map_or(String::new(), |w| format!(" at {} rad/s", num(w, 4)));
+    format!(
+        "J_S {}{}, J_R {}{} ({how}; J_R worst at {} step(s))",
+        num(f.js, 6),
+        at(f.js_peak_rad_s),
+        num(f.jr, 6),
+        at(f.jr_peak_rad_s),
+        f.latency
+    )
 }
 
 fn pole_text(p: attune::linalg::C64) -> String {
