@@ -27,6 +27,7 @@ fn bench_robust(c: &mut Criterion) {
             wr: r.wr,
             pade: DEFAULT_PADE,
             extra_delay: 0.0,
+            sampling: None,
         };
         g.bench_function(format!("{}_{req}_9_members", arch.name()), |b| {
             b.iter(|| black_box(tune_robust(&family, &TuneOptions::default()).unwrap().worst_js))

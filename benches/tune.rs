@@ -2,6 +2,8 @@
 //! (8 starts, both cores), and one analysis of published gains.
 
 use attune::arch::{Arch, ControlLaw, Gains};
+use attune::autopilot::{Included, Profile, ProfileSpec};
+use attune::spec::Axis;
 use attune::spec::{Model, Requirement};
 use attune::tuning::{analyze, tune, Problem, TuneOptions};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -30,6 +32,15 @@ fn bench_tune(c: &mut Criterion) {
     let gains = Gains::new(Arch::Cascade, [0.142, 0.287, 0.00263, 12.5]).unwrap();
     let p = problem(Arch::Cascade, "hbw");
     g.bench_function("analyze_c_h", |b| b.iter(|| black_box(analyze(&p, &gains).unwrap().js)));
+    // The loop as each autopilot samples it (PX4: two rates, two latencies; ArduPilot: one).
+    for spec in ["px4@1.15", "ardupilot@4.5"] {
+        let prof = Profile::new(ProfileSpec::parse(spec).unwrap(), Axis::Pitch);
+        let lm = prof.loop_model(Included::default()).unwrap();
+        let g4 = [0.05, 0.7, 0.0034, 8.0];
+        g.bench_function(format!("sampled_{}", spec.replace(['@', '.'], "_")), |b| {
+            b.iter(|| black_box(lm.sampling.evaluate(&p.plant, &g4, &p.ws, &p.wr).unwrap().jr))
+        });
+    }
     g.finish();
 }
 

@@ -261,6 +261,8 @@ pub struct SweepOptions {
     pub deriv_filter: Option<f64>,
     /// An autopilot's loop elements (cascade cases only; needs `deriv_filter`).
     pub elements: Option<crate::arch::LoopElements>,
+    /// The autopilot's sampled loop, which every case's verdict is checked in.
+    pub sampled: Option<crate::tuning::SampledCheck>,
 }
 
 fn finite(x: f64) -> Option<f64> {
@@ -308,6 +310,7 @@ pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
     };
     let problem = match Problem::new(plant.clone(), law, r.ws, r.wr, opts.pade)
         .and_then(|p| p.with_disk_margin(r.disk_alpha_min))
+        .and_then(|p| p.with_sampling(opts.sampled.clone()))
     {
         Ok(p) => p,
         Err(e) => {

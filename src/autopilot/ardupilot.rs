@@ -17,9 +17,11 @@
 //! paper's cascade with other names, so it is modelled as it runs ([`LoopElements::d_on_error`]).
 //! The yaw default of `FLTD` is 0 before 4.5 and 20 Hz from 4.5 (PR #26263); `FLTE` on yaw is
 //! 2.5 Hz, a filter inside the yaw rate loop. A filter at 0 Hz is off (`calc_lowpass_alpha_dt`
-//! returns 1); an unfiltered D is modelled as `N = 2·SCHED_LOOP_RATE` rad/s, as for PX4. The
-//! loop's hold is half a sample of `SCHED_LOOP_RATE` plus `compute_delay_ms`; the attitude
-//! loop runs in the same cycle, so its target carries no further hold.
+//! returns 1); an unfiltered D is modelled as `N = 2·SCHED_LOOP_RATE` rad/s, as for PX4. For
+//! synthesis the loop's hold is half a sample of `SCHED_LOOP_RATE` plus `compute_delay_ms`;
+//! every design is then checked as AC_PID samples it ([`crate::loops::sampled`]: the filters
+//! and the derivative as difference equations at the loop rate, the rate target one loop late
+//! because Copter's fast loop runs the rate controller before the attitude update).
 
 use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements};

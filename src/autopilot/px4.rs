@@ -24,10 +24,12 @@
 //!
 //! How the loop is modelled:
 //! * the gyro filters are on the measured rate, in the P, I and D paths;
-//! * the rate loop's zero-order hold is half a sample of delay, `1/(2·IMU_GYRO_RATEMAX)`, plus
-//!   the computation delay `compute_delay_ms` (default 0: the model's delay should hold the
-//!   latency from gyro sample to motor command); the error of this approximation against the
-//!   exact sampled loop is measured in `tests/it/autopilot_profiles.rs` and `docs/autopilots.md`;
+//! * for synthesis, the rate loop's zero-order hold is half a sample of delay,
+//!   `1/(2·IMU_GYRO_RATEMAX)`, plus the computation delay `compute_delay_ms` (default 0: the
+//!   model's delay should hold the latency from gyro sample to motor command); every design is
+//!   then checked in the loop as PX4 samples it ([`crate::loops::sampled`]: `RateControl::update`
+//!   at the rate loop's rate, the attitude loop every `round(IMU_GYRO_RATEMAX/IMU_INTEG_RATE)`
+//!   steps with its setpoint 0–1 steps late), which decides the verdict;
 //! * the attitude loop runs at the estimator's rate, taken as `IMU_INTEG_RATE` (an assumption,
 //!   not verified in the code); its hold is half a sample of delay on the rate target, as a
 //!   first-order Padé approximant;

@@ -215,9 +215,8 @@ impl Stepper {
         let (v, ctrl) = rest.split_at(nv);
         // v[i] = u_{k−1−i}; the input in force just before t_k is u_{k−d−1} = v[d].
         let u_old = v[self.whole];
-        let out = |row: usize| {
-            (0..nc).map(|j| self.cont.c[(row, j)] * xc[j]).sum::<f64>() + self.cont.d[(row, 0)] * u_old
-        };
+        let out =
+            |row: usize| (0..nc).map(|j| self.cont.c[(row, j)] * xc[j]).sum::<f64>() + self.cont.d[(row, 0)] * u_old;
         let (theta, rate, accel) = (out(0), out(1), out(2));
         let measured = theta + dist;
         let [kp, ki, kd, kr] = self.gains;
@@ -240,10 +239,10 @@ impl Stepper {
                         y
                     }
                     None => {
-                    // Unused: held at 0 (a mode at z = 0, not a spurious one at z = 1).
-                    next_ctrl[2] = 0.0;
-                    torque
-                }
+                        // Unused: held at 0 (a mode at z = 0, not a spurious one at z = 1).
+                        next_ctrl[2] = 0.0;
+                        torque
+                    }
                 }
             }
             SampledLaw::ArduPilot { fltt_hz, flte_hz, fltd_hz } => {
@@ -442,9 +441,8 @@ impl Lifted {
         if !self.solver.solve_real_rhs(z, &self.b, &mut x) {
             return [f64::INFINITY; 2];
         }
-        let y: Vec<C64> = (0..self.c.nrows())
-            .map(|r| (0..x.len()).map(|j| x[j] * self.c[(r, j)]).sum::<C64>() + self.d[r])
-            .collect();
+        let y: Vec<C64> =
+            (0..self.c.nrows()).map(|r| (0..x.len()).map(|j| x[j] * self.c[(r, j)]).sum::<C64>() + self.d[r]).collect();
         let y = |r: usize, _: usize| y[r];
         let js = ws.mag(w) * y(0, 0).norm();
         if m == 1 {
@@ -541,7 +539,7 @@ fn figures(st: &Stepper, ws: &Weight, wr: &Weight, tau: f64) -> Result<SampledFi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arch::{ControlLaw, LoopElements};
+    use crate::arch::ControlLaw;
     use crate::lti::TransferFunction;
     use crate::tuning::Problem;
 
@@ -572,7 +570,7 @@ mod tests {
         let (ws, wr) = weights();
         let mut last = f64::INFINITY;
         for rate in [250.0, 1000.0, 4000.0] {
-            let (js0, jr0) = continuous_norms(&plant.with_extra_delay(0.5 / rate).unwrap(), law.clone(), &g);
+            let (js0, jr0) = continuous_norms(&plant.with_extra_delay(0.5 / rate).unwrap(), law, &g);
             let s = Sampling {
                 rate_hz: rate,
                 attitude_every: 1,

@@ -311,7 +311,11 @@ fn member_norms(family: &Family, members: &[MemberSpec], gains: &Gains) -> Resul
             match &p.sampled {
                 Some(c) => {
                     let f = c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?;
-                    Ok(if f.stable { (n.js.value.max(f.js), n.jr.value.max(f.jr)) } else { (f64::INFINITY, f64::INFINITY) })
+                    Ok(if f.stable {
+                        (n.js.value.max(f.js), n.jr.value.max(f.jr))
+                    } else {
+                        (f64::INFINITY, f64::INFINITY)
+                    })
                 }
                 None => Ok((n.js.value, n.jr.value)),
             }

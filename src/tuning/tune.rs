@@ -3,10 +3,10 @@
 use super::optimizer::{LocalResult, LocalRun, SqpOptions, Termination};
 use super::param::{Param, DEFAULT_BOUNDS};
 use super::problem::Problem;
-use crate::loops::sampled::SampledFigures;
 use crate::arch::{Arch, Gains};
 use crate::error::{Error, Result};
 use crate::linalg::C64;
+use crate::loops::sampled::SampledFigures;
 use crate::metrics::{metrics, Metrics, PoleInfo};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;

@@ -63,7 +63,8 @@ fn loop_at(plant: &AxisPlant, p: &Profile, lm: &LoopModel, g: &[f64; 4], h: f64,
     let (xt, xq, xa) = if px4 {
         // RateControl::update: τ = P e + I − D α; I += I_gain e h after the output.
         let pi = kp + ki * h * zi / (1.0 - zi);
-        let out = if p.has("MC_YAW_TQ_CUTOFF") { one_pole(h, p.get("MC_YAW_TQ_CUTOFF"), zi) } else { C64::new(1.0, 0.0) };
+        let out =
+            if p.has("MC_YAW_TQ_CUTOFF") { one_pole(h, p.get("MC_YAW_TQ_CUTOFF"), zi) } else { C64::new(1.0, 0.0) };
         (out * pi * kr * lag, out * pi, out * kd)
     } else {
         // AC_PID::update_all: FLTT on the target, FLTE on the error, the backward difference
@@ -157,7 +158,15 @@ fn px4_figures_agree_with_the_z_domain_rate_control_for_every_release_and_axis()
 /// `RateControl::update` every step, the attitude loop every second step, a cosine disturbance
 /// on the sampled angle. Returns `|W_S S|` at the attitude samples and the power of `W_R R` over
 /// the torque's alias components, from the steady state's discrete Fourier transform.
-fn px4_simulated(model: &str, p: &Profile, g: &[f64; 4], latency: usize, w_target: f64, ws: &Weight, wr: &Weight) -> (f64, f64, f64) {
+fn px4_simulated(
+    model: &str,
+    p: &Profile,
+    g: &[f64; 4],
+    latency: usize,
+    w_target: f64,
+    ws: &Weight,
+    wr: &Weight,
+) -> (f64, f64, f64) {
     let doc: toml::Value = toml::from_str(&std::fs::read_to_string(model).unwrap()).unwrap();
     let num: Vec<f64> = doc["tf"]["num"].as_array().unwrap().iter().map(|x| x.as_float().unwrap()).collect();
     let den: Vec<f64> = doc["tf"]["den"].as_array().unwrap().iter().map(|x| x.as_float().unwrap()).collect();
@@ -178,9 +187,7 @@ fn px4_simulated(model: &str, p: &Profile, g: &[f64; 4], latency: usize, w_targe
     let rate = |x: &[f64]| (0..n).map(|i| b[i] * x[i]).sum::<f64>();
     let deriv = |x: &[f64], u: f64| {
         let mut dx = vec![0.0; n + 4];
-        for i in 0..n - 1 {
-            dx[i] = x[i + 1];
-        }
+        dx[..n - 1].copy_from_slice(&x[1..n]);
         dx[n - 1] = u - (0..n).map(|i| den[n - i] * x[i]).sum::<f64>();
         let q = rate(x);
         dx[n] = q;

@@ -277,7 +277,8 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
         }
         None => (loaded.plant.clone(), a.lp.deriv_filter, None),
     };
-    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter, elements };
+    let sampled = applied.as_ref().and_then(|ap| crate::setup::sampled_check(&loaded.plant, ap));
+    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter, elements, sampled };
     let threads = a.threads.unwrap_or(0);
     Ok(Config {
         cases: all,

@@ -116,7 +116,7 @@ pub struct Problem {
 
 /// An autopilot's sampled loop around a problem: the plant without the sampling delay the
 /// problem's plant carries, and how the autopilot samples it ([`crate::loops::sampled`]).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SampledCheck {
     /// The model's plant (its own delay only).
     pub plant: AxisPlant,

@@ -2,9 +2,9 @@
 
 use super::Report;
 use crate::fmt::num;
+use attune::loops::sampled::{SampledFigures, Sampling};
 use attune::metrics::PoleInfo;
 use attune::tuning::nyquist::Verdict;
-use attune::loops::sampled::{SampledFigures, Sampling};
 use attune::tuning::tune::FEAS_TOL;
 
 impl Report<'_> {
