@@ -33,7 +33,10 @@ impl Scratch {
         while let Some(d) = stack.pop() {
             for e in std::fs::read_dir(&d).unwrap() {
                 let p = e.unwrap().path();
-                if p.is_dir() {
+                if p.is_symlink() {
+                    // A link is its target (it may dangle).
+                    out.push((p.clone(), std::fs::read_link(&p).unwrap().to_string_lossy().as_bytes().to_vec()));
+                } else if p.is_dir() {
                     out.push((p.clone(), Vec::new()));
                     stack.push(p);
                 } else {
@@ -156,4 +159,78 @@ fn regression_sweep_refuses_before_creating_its_results_file() {
     // A bad N once gave a file of `error` rows and exit 0.
     s.refused(&with(&sweep, &["--deriv-filter=-1"]), "--deriv-filter");
     s.refused(&with(&sweep, &["--deriv-filter", "0"]), "--deriv-filter");
+}
+
+/// Issue 21 defect 3: a file that an input refers to is an input too: the `[frd]` data of a
+/// measured model (through `-o`, `--emit`, or a `--plot` figure linked to it), an
+/// `[uncertainty] models` member, `simulate`'s scenario file.
+#[test]
+fn regression_files_that_inputs_refer_to_are_never_overwritten() {
+    let s = Scratch::new();
+    for f in ["pitch-frd.toml", "pitch-frd.csv"] {
+        std::fs::copy(Path::new("data").join(f), s.p(f)).unwrap();
+    }
+    let frd = ["--arch", "cascade", "--req", "lbw", "pitch-frd.toml"];
+    s.refused(&with(&frd, &["-o", "pitch-frd.csv"]), "named by [frd] file in pitch-frd.toml");
+    let ap = ["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", "pitch-frd.toml"];
+    s.refused(&with(&ap, &["--emit", "px4", "pitch-frd.csv"]), "named by [frd] file");
+    std::fs::create_dir(s.p("figs")).unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("../pitch-frd.csv", s.p("figs/sensitivity.svg")).unwrap();
+        s.refused(&with(&frd, &["--plot", "figs"]), "named by [frd] file");
+        std::fs::remove_file(s.p("figs/sensitivity.svg")).unwrap();
+    }
+    std::fs::write(
+        s.p("fam.toml"),
+        "[tf]\nnum = [9216.69, 23244.8]\nden = [1.0, 20.8856, 110.458, 860.449]\ndelay = 0.006943\n\
+         [uncertainty]\ngain = [0.8, 1.2]\nmodels = [\"pitch.toml\"]\n",
+    )
+    .unwrap();
+    let robust = ["--robust", "--arch", "cascade", "--req", "lbw", "fam.toml"];
+    s.refused(&with(&robust, &["-o", "pitch.toml"]), "named by [uncertainty] models in fam.toml");
+    let ok = tune().current_dir(s.dir.path()).args(TUNE).args(["-o", "c.toml"]).output().unwrap();
+    assert_eq!(ok.status.code(), Some(0));
+    let analyze = ["analyze", "--robust", "--arch", "cascade", "--req", "lbw", "--gains", "c.toml", "fam.toml"];
+    s.refused(&with(&analyze, &["-o", "pitch.toml"]), "named by [uncertainty] models");
+    std::fs::write(s.p("sc.toml"), "kind = \"step\"\n").unwrap();
+    s.refused(&["simulate", "--gains", "c.toml", "pitch.toml", "--scenario", "sc.toml", "-o", "sc.toml"], "sc.toml");
+}
+
+/// Issue 21 defect 4: two outputs on one file through a symlink, and an output that is a
+/// symlink to an input, are found by their resolved paths.
+#[cfg(unix)]
+#[test]
+fn regression_outputs_are_compared_by_resolved_path() {
+    let s = Scratch::new();
+    std::os::unix::fs::symlink("real.toml", s.p("alias.params")).unwrap();
+    let emit = ["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", "pitch.toml"];
+    s.refused(&with(&emit, &["-o", "real.toml", "--emit", "px4", "alias.params"]), "named for two outputs");
+    std::os::unix::fs::symlink("pitch.toml", s.p("model.params")).unwrap();
+    s.refused(&with(&emit, &["--emit", "px4", "model.params"]), "is an input of this run");
+}
+
+/// Issue 21 defect 8: a gains file tuned in the paper's loop (it names no autopilot) is not
+/// exported through a profile: exit 2 before any work.
+#[test]
+fn regression_paper_loop_gains_are_not_exported_through_a_profile() {
+    let s = Scratch::new();
+    let ok = tune().current_dir(s.dir.path()).args(TUNE).args(["-o", "paper.toml"]).output().unwrap();
+    assert_eq!(ok.status.code(), Some(0));
+    s.refused(
+        &[
+            "analyze",
+            "--autopilot",
+            "px4",
+            "--req",
+            "hbw",
+            "--gains",
+            "paper.toml",
+            "pitch.toml",
+            "--emit",
+            "px4",
+            "v.params",
+        ],
+        "tuned in the paper's loop",
+    );
 }

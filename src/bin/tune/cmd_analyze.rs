@@ -145,8 +145,17 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     }
     // A gains file names the loop it was tuned in; analysing it in another is allowed (that is
     // how designs are compared), exporting it from another is not.
-    let check_loop = |label: &str, tuned: &Option<String>| -> Result<()> {
+    let check_loop = |label: &str, tuned: &Option<String>, is_file: bool| -> Result<()> {
         let here = applied.as_ref().map(|a| a.tag());
+        // A gains file that names no loop was tuned in the paper's (a pure derivative, no
+        // filters, no sampling): not the loop a parameter file sets.
+        if let (true, None, Some(h), false) = (is_file, tuned, &here, targets.is_empty()) {
+            return Err(bad_input(format!(
+                "--emit: {label} was tuned in the paper's loop (the file names no autopilot), not {h}; tune it with \
+                 --autopilot {h} to export it, or give the gains inline (--gains kp=…,ki=…,kd=…,kr=…) if they are \
+                 the vehicle's"
+            )));
+        }
         if tuned.is_some() && *tuned != here {
             let t = tuned.clone().unwrap_or_default();
             if !targets.is_empty() {
@@ -164,13 +173,14 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     };
     if let Some(g) = &args.gains {
         let (gains, f, tuned) = load_gains(g, arch_arg, loaded.model.axis)?;
-        let label = if Path::new(g).exists() { stem(Path::new(g)) } else { "gains".to_string() };
-        check_loop(&label, &tuned)?;
+        let is_file = Path::new(g).exists();
+        let label = if is_file { stem(Path::new(g)) } else { "gains".to_string() };
+        check_loop(&label, &tuned, is_file)?;
         sets.push((label, gains, f));
     }
     for path in &compare {
         let (gains, f, tuned) = load_gains(&path.display().to_string(), None, loaded.model.axis)?;
-        check_loop(&stem(path), &tuned)?;
+        check_loop(&stem(path), &tuned, true)?;
         sets.push((stem(path), gains, f));
     }
     if sets.len() > 1 && out.format == crate::cli::ReportFormat::Toml {

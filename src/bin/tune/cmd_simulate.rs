@@ -52,6 +52,11 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             [&a.model, &a.roll, &a.pitch, &a.yaw].into_iter().flatten().map(|p| p.as_path()).collect();
         inputs.push(a.gains.as_path());
         inputs.extend(a.ap.params.as_deref());
+        // A scenario file is an input too (a built-in scenario's name is not a file).
+        let scenario = Path::new(&a.scenario);
+        if scenario.exists() {
+            inputs.push(scenario);
+        }
         // The CSV and the figure: neither may replace an input, nor each other.
         let outputs: Vec<&std::path::Path> = [a.output.as_deref(), a.plot.as_deref()].into_iter().flatten().collect();
         crate::io::check_outputs(&outputs, None, &inputs)?;

@@ -130,8 +130,9 @@ pub fn emit(path: Option<&Path>, contents: &str) -> Result<()> {
 
 /// Checks every output of a run before any work: `files` (-o, --emit, --frd, ...) and the
 /// figures `names` that `--plot DIR` writes into `plot.0`. Refused (bad input): an output that
-/// names an input (the same file through any path or symlink: `-o model.toml` would replace the
-/// model with a report), two outputs on one file (a report replaced by a figure), an output
+/// names an input or a file an input refers to (the same file through any path or symlink:
+/// `-o model.toml` would replace the model with a report; a measured model's `[frd]` data, an
+/// `[uncertainty] models` member), two outputs on one file (a report replaced by a figure), an output
 /// whose directory does not exist or that is itself a directory, and a `--plot DIR` that cannot
 /// be created. Without this, each was found only when writing, after the work and after the
 /// outputs written before it.
@@ -167,29 +168,74 @@ pub fn check_outputs(files: &[&Path], plot: Option<(&Path, &[&str])>, inputs: &[
             outputs.push(f);
         }
     }
-    // Where a path will be written: its directory resolved, so that two spellings compare equal.
-    let abs = |p: &Path| {
-        let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::canonicalize(parent).ok().map(|d| d.join(p.file_name().unwrap_or_default()))
-    };
     for (i, a) in outputs.iter().enumerate() {
-        let Some(aa) = abs(a) else { continue };
-        if let Some(b) = outputs[..i].iter().find(|b| abs(b).as_ref() == Some(&aa)) {
+        let Some(aa) = resolved(a) else { continue };
+        if let Some(b) = outputs[..i].iter().find(|b| resolved(b).as_ref() == Some(&aa)) {
             let what = if a == b { a.display().to_string() } else { format!("{} and {}", b.display(), a.display()) };
             return Err(bad_input(format!("{what}: named for two outputs of this run; give each output its own file")));
         }
     }
+    // The inputs and every file they refer to ([frd] data, [uncertainty] models).
+    let mut all: Vec<(PathBuf, String)> = Vec::new();
+    for inp in inputs.iter().filter(|p| **p != Path::new("-")) {
+        all.push((inp.to_path_buf(), inp.display().to_string()));
+        for (f, key) in referred(inp, 0) {
+            all.push((f.clone(), format!("{}, named by {key} in {}", f.display(), inp.display())));
+        }
+    }
     for out in &outputs {
-        let Ok(o) = std::fs::canonicalize(out) else { continue };
-        for inp in inputs {
-            if std::fs::canonicalize(inp).is_ok_and(|i| i == o) {
+        let Some(o) = resolved(out) else { continue };
+        for (inp, what) in &all {
+            if resolved(inp).is_some_and(|i| i == o) {
                 return Err(bad_input(format!(
-                    "{}: is an input of this run ({}); refusing to overwrite it: choose another output file",
-                    out.display(),
-                    inp.display()
+                    "{}: is an input of this run ({what}); refusing to overwrite it: choose another output file",
+                    out.display()
                 )));
             }
         }
     }
     Ok(())
+}
+
+/// Where writing `p` lands: symlinks followed (also a dangling one, whose target writing would
+/// create) and the directory canonical, so that two spellings of one file compare equal.
+pub fn resolved(p: &Path) -> Option<PathBuf> {
+    let mut p = p.to_path_buf();
+    for _ in 0..32 {
+        if let Ok(c) = std::fs::canonicalize(&p) {
+            return Some(c);
+        }
+        match std::fs::read_link(&p) {
+            Ok(t) => {
+                let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
+                p = if t.is_absolute() { t } else { base.join(t) };
+            }
+            Err(_) => {
+                let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+                return std::fs::canonicalize(parent).ok().map(|d| d.join(p.file_name().unwrap_or_default()));
+            }
+        }
+    }
+    None
+}
+
+/// The files a model file refers to, with the key that names them: its `[frd]` data and its
+/// `[uncertainty] models` (and theirs). Anything that is not a readable model file refers to
+/// nothing here; reading it later reports the problem.
+fn referred(path: &Path, depth: usize) -> Vec<(PathBuf, &'static str)> {
+    if depth > 4 || path.extension().and_then(|e| e.to_str()) != Some("toml") {
+        return Vec::new();
+    }
+    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
+    let Ok(model) = attune::spec::Model::parse(&text) else { return Vec::new() };
+    let mut out = Vec::new();
+    if let attune::spec::Dynamics::Frd(f) = &model.dynamics {
+        out.push((crate::setup::relative_to(path, &f.file), "[frd] file"));
+    }
+    for m in model.uncertainty.iter().flat_map(|u| &u.models) {
+        let member = crate::setup::relative_to(path, m);
+        out.extend(referred(&member, depth + 1));
+        out.push((member, "[uncertainty] models"));
+    }
+    out
 }
