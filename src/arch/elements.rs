@@ -161,6 +161,10 @@ pub struct LoopElements {
     /// Filters on the controller's torque output, inside the loop (PX4 ≥ 1.16's yaw
     /// `MC_YAW_TQ_CUTOFF`).
     pub output_filter: FilterChain,
+    /// The rate feed-forward `FF` (PX4's `MC_*RATE_FF`, ArduPilot's `ATC_RAT_*_FF`): it
+    /// multiplies the (target-filtered) rate setpoint, which carries `K̃_R θ_e`, so it is in the
+    /// attitude loop: `u += −FF K̃_R F_t θ_e`, before the output filter.
+    pub rate_ff: f64,
 }
 
 impl LoopElements {
@@ -171,6 +175,7 @@ impl LoopElements {
         error_filter: FilterChain::NONE,
         d_on_error: false,
         output_filter: FilterChain::NONE,
+        rate_ff: 0.0,
     };
 
     /// True when there is nothing beyond the paper's loop.
@@ -183,7 +188,11 @@ impl LoopElements {
         self.rate_filter.validate("rate filter")?;
         self.target_filter.validate("target filter")?;
         self.error_filter.validate("error filter")?;
-        self.output_filter.validate("output filter")
+        self.output_filter.validate("output filter")?;
+        if !(self.rate_ff.is_finite() && self.rate_ff >= 0.0) {
+            return Err(Error::InvalidArgument(format!("rate feed-forward {} must be finite and >= 0", self.rate_ff)));
+        }
+        Ok(())
     }
 }
 
@@ -203,6 +212,8 @@ pub fn row(s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> super::ControllerR
     let k = row_value(s, inv_s, g, n, e);
     let (th1, q, pi, d, fq) = factors(s, inv_s, g, n, e);
     let fo = e.output_filter.eval(s);
+    // The feed-forward's path: F_t F_o, without the error filter.
+    let ff = e.target_filter.eval(s) * fo * e.rate_ff;
     let (th1, q, fq) = (th1 * fo, q * fo, fq * fo);
     let th = th1 * g[3];
     let dk = if e.d_on_error {
@@ -210,10 +221,10 @@ pub fn row(s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> super::ControllerR
             [-th, -q, zero],
             [-th * inv_s, -q * inv_s, zero],
             [-th * d, -q * d, zero],
-            [-th1 * (pi + d * g[2]), zero, zero],
+            [-th1 * (pi + d * g[2]) - ff, zero, zero],
         ]
     } else {
-        [[-th, -q, zero], [-th * inv_s, -q * inv_s, zero], [zero, -d * fq, zero], [-th1 * pi, zero, zero]]
+        [[-th, -q, zero], [-th * inv_s, -q * inv_s, zero], [zero, -d * fq, zero], [-th1 * pi - ff, zero, zero]]
     };
     super::ControllerRow { k, dk }
 }
@@ -224,13 +235,14 @@ pub fn row_value(s: C64, inv_s: C64, g: &[f64; 4], n: f64, e: &LoopElements) -> 
     let kd = g[2];
     let (tf, q, pi, d, fq) = factors(s, inv_s, g, n, e);
     let fo = if e.output_filter.is_identity() { C64::new(1.0, 0.0) } else { e.output_filter.eval(s) };
+    let ff = if e.rate_ff == 0.0 { C64::new(0.0, 0.0) } else { e.target_filter.eval(s) * fo * (e.rate_ff * g[3]) };
     let (tf, q, fq) = (tf * fo, q * fo, fq * fo);
     let th = tf * g[3];
     if e.d_on_error {
         let c = pi + d * kd;
-        [-th * c, -q * c, C64::new(0.0, 0.0)]
+        [-th * c - ff, -q * c, C64::new(0.0, 0.0)]
     } else {
-        [-th * pi, -q * pi - d * fq * kd, C64::new(0.0, 0.0)]
+        [-th * pi - ff, -q * pi - d * fq * kd, C64::new(0.0, 0.0)]
     }
 }
 
@@ -277,6 +289,8 @@ pub fn state_space(g: &[f64; 4], n: f64, e: &LoopElements) -> StateSpace {
         let d = series(&gain(1, 2, &[0.0, 1.0]), &dterm).expect(link);
         parallel(&p, &d).expect(link)
     };
+    // The feed-forward on the filtered target, beside the error filter and the PID.
+    let core = if e.rate_ff == 0.0 { core } else { parallel(&core, &gain(1, 2, &[e.rate_ff * kr, 0.0])).expect(link) };
     let core = if e.output_filter.is_identity() { core } else { series(&core, &e.output_filter.to_ss()).expect(link) };
     scale(&series(&pre, &core).expect(link), -1.0)
 }
@@ -305,6 +319,7 @@ mod tests {
             d_on_error: true,
             // Not ArduPilot's: PX4's yaw torque filter, so that the tests cover every element.
             output_filter: lp(2.0),
+            rate_ff: 0.05,
         }
     }
 

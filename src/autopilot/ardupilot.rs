@@ -8,7 +8,8 @@
 //! * `libraries/AC_PID/AC_PID.cpp` (`update_all`): the target passes the first-order `FLTT`,
 //!   the error `FLTT(target) − gyro` the first-order `FLTE`, and P, I **and D act on that
 //!   filtered error**; D differentiates it and passes the first-order `FLTD`; the integrator is
-//!   clamped at `IMAX` (output units); `FF` multiplies the filtered target outside the loop;
+//!   clamped at `IMAX` (output units); `FF` multiplies the filtered target, which carries the
+//!   attitude loop's `ATC_ANG_*_P · e`: it is in the loop and modelled there;
 //! * `libraries/AP_InertialSensor`: the gyro passes the two-pole low-pass `INS_GYRO_FILTER`;
 //! * the rate and attitude loops both run at `SCHED_LOOP_RATE`;
 //! * the parameter metadata (`@Range`) of `AC_AttitudeControl_Multi.cpp` for the ranges below.
@@ -125,8 +126,15 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     };
     let compute = p.get("compute_delay_ms") * 1e-3;
     let extra_delay = super::sampling_delay("loop", rate_hz, compute, included, &mut notes);
-    if p.get(&rat(axis, "FF")) != 0.0 {
-        notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rat(axis, "FF")));
+    let rate_ff = p.get(&rat(axis, "FF"));
+    if rate_ff != 0.0 {
+        notes.push(format!(
+            "{} = {}: it multiplies the FLTT-filtered target, which carries {}·e, so it is in the attitude loop \
+             (modelled)",
+            rat(axis, "FF"),
+            crate::fmt_short(rate_ff, 4),
+            gain_map(axis)[0]
+        ));
     }
     let rmax = p.get(rate_max_name(axis));
     // Copter's fast loop runs the rate controller before the attitude update: the target is
@@ -142,6 +150,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         compute_delay: compute,
         hold_in_model: included.sampling,
         sensor_filter: rate_filter,
+        rate_ff,
         law: SampledLaw::ArduPilot { fltt_hz: ft, flte_hz: fe, fltd_hz: fd },
     };
     Ok(LoopModel {
@@ -151,6 +160,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
             error_filter: lp1(fe),
             d_on_error: true,
             output_filter: FilterChain::NONE,
+            rate_ff,
         },
         deriv_filter,
         extra_delay,

@@ -394,6 +394,14 @@ pub(crate) fn sampling_delay(
     t
 }
 
+/// Parameters that take effect only after a reboot: PX4's `IMU_GYRO_RATEMAX` and
+/// `IMU_INTEG_RATE` (`@reboot_required true` in `imu_gyro_parameters.c`, `imu_parameters.c`),
+/// ArduPilot's `SCHED_LOOP_RATE` (`@RebootRequired`) and `INS_GYRO_FILTER` ("takes effect on the
+/// next reboot", `AP_InertialSensor.cpp`).
+pub fn needs_reboot(name: &str) -> bool {
+    matches!(name, "IMU_GYRO_RATEMAX" | "IMU_INTEG_RATE" | "SCHED_LOOP_RATE" | "INS_GYRO_FILTER")
+}
+
 /// `2π f`.
 pub(crate) fn rad(hz: f64) -> f64 {
     2.0 * std::f64::consts::PI * hz

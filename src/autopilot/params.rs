@@ -31,6 +31,8 @@ pub struct ParamFile {
     pub format: ParamFormat,
     /// Things that are valid but worth saying (a name given twice).
     pub warnings: Vec<String>,
+    /// A QGC file's vehicle (system) and component ids, from its first parameter line.
+    pub ids: Option<(u32, u32)>,
 }
 
 impl ParamFile {
@@ -39,6 +41,7 @@ impl ParamFile {
         let mut values = BTreeMap::new();
         let mut warnings = Vec::new();
         let mut format = None;
+        let mut ids_seen: Option<(u32, u32)> = None;
         // A UTF-8 byte-order mark (some Windows editors write one) is not part of the first name.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         for (i, raw) in text.lines().enumerate() {
@@ -58,6 +61,9 @@ impl ParamFile {
                 )));
             }
             let (name, value) = if qgc {
+                if ids_seen.is_none() {
+                    ids_seen = Some((fields[0].parse().unwrap_or(1), fields[1].parse().unwrap_or(1)));
+                }
                 (fields[2], fields[3])
             } else {
                 let mut it = line.split([',', ' ', '=', '\t']).filter(|t| !t.is_empty());
@@ -89,7 +95,7 @@ impl ParamFile {
             }
         }
         let format = format.ok_or_else(|| Error::InvalidArgument("no parameters in the file".into()))?;
-        Ok(ParamFile { values, format, warnings })
+        Ok(ParamFile { values, format, warnings, ids: ids_seen })
     }
 
     /// A value by name.
@@ -128,18 +134,22 @@ pub fn value_text(name: &str, v: f64) -> String {
 }
 
 /// A QGroundControl `.params` file: a comment header, then one tab-separated line per
-/// parameter, with its MAVLink type (9 `float32`, 6 `int32`).
-pub fn qgc_file(params: &[(String, f64)], comment: &[String]) -> String {
+/// parameter, with the vehicle's system and component ids (QGroundControl refuses a file whose
+/// system id is not the vehicle's) and its MAVLink type (9 `float32`, 6 `int32`).
+pub fn qgc_file(params: &[(String, f64)], comment: &[String], ids: (u32, u32)) -> String {
     // The comment first, so that an UNSAFE line is the file's first line; QGroundControl reads
     // every `#` line as a comment wherever it is.
     let mut s = String::new();
     for line in comment {
         s.push_str(&format!("# {line}\n"));
     }
-    s.push_str("#\n# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n");
+    s.push_str(&format!(
+        "#\n# Onboard parameters for Vehicle {}\n#\n# Vehicle-Id Component-Id Name Value Type\n",
+        ids.0
+    ));
     for (name, v) in params {
         let ty = if INTEGER_PARAMS.contains(&name.as_str()) { 6 } else { 9 };
-        s.push_str(&format!("1\t1\t{name}\t{}\t{ty}\n", value_text(name, *v)));
+        s.push_str(&format!("{}\t{}\t{name}\t{}\t{ty}\n", ids.0, ids.1, value_text(name, *v)));
     }
     s
 }
@@ -192,7 +202,7 @@ mod tests {
             ("IMU_GYRO_RATEMAX".into(), 400.0),
         ];
         let comment = vec!["attune test".to_string()];
-        let q = ParamFile::parse(&qgc_file(&params, &comment)).unwrap();
+        let q = ParamFile::parse(&qgc_file(&params, &comment, (1, 1))).unwrap();
         assert_eq!(q.format, ParamFormat::Qgc);
         let a = ParamFile::parse(&ardupilot_file(&params, &comment)).unwrap();
         assert_eq!(a.format, ParamFormat::NameValue);

@@ -36,8 +36,9 @@
 //! * `IMU_DGYRO_CUTOFF = 0` disables the D filter: the derivative is then the unfiltered
 //!   difference, modelled as `N = 2·IMU_GYRO_RATEMAX` rad/s (the first-order filter with the
 //!   backward difference's low-frequency phase lag of half a sample);
-//! * `MC_*RATE_FF` multiplies the rate setpoint outside the feedback loop: it changes the
-//!   reference response only, and is not modelled.
+//! * `MC_*RATE_FF` multiplies the rate setpoint, which carries `MC_*_P · e`: it is in the
+//!   attitude loop and is modelled there (a vehicle's value from `--params`; the export leaves
+//!   it as it is).
 
 use super::{rad, setting, Included, LoopModel, Profile, Role, Setting};
 use crate::arch::{FilterChain, LoopElements, Notch};
@@ -171,8 +172,14 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
     ));
     let compute = p.get("compute_delay_ms") * 1e-3;
     let extra_delay = super::sampling_delay("rate loop", rate_hz, compute, included, &mut notes);
-    if p.get(&rate_name(axis, "FF")) != 0.0 {
-        notes.push(format!("{} is the reference feed-forward, outside the loop: not modelled", rate_name(axis, "FF")));
+    let rate_ff = p.get(&rate_name(axis, "FF"));
+    if rate_ff != 0.0 {
+        notes.push(format!(
+            "{} = {}: it multiplies the rate setpoint, which carries {}·e, so it is in the attitude loop (modelled)",
+            rate_name(axis, "FF"),
+            crate::fmt_short(rate_ff, 4),
+            gain_map(axis)[0]
+        ));
     }
     let k = p.get(&rate_name(axis, "K"));
     if k != 1.0 {
@@ -214,10 +221,11 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         compute_delay: compute,
         hold_in_model: included.sampling,
         sensor_filter: rate_filter,
+        rate_ff,
         law: SampledLaw::Px4 { deriv_filter, torque_cutoff_hz: output_filter.lowpass1.map(|w| w / rad(1.0)) },
     };
     Ok(LoopModel {
-        elements: LoopElements { rate_filter, target_filter, output_filter, ..LoopElements::NONE },
+        elements: LoopElements { rate_filter, target_filter, output_filter, rate_ff, ..LoopElements::NONE },
         deriv_filter,
         extra_delay,
         rate_hz,

@@ -54,6 +54,9 @@ pub struct Sampling {
     pub hold_in_model: bool,
     /// Filters on the measured rate that run at the sensor rate (continuous).
     pub sensor_filter: FilterChain,
+    /// The rate feed-forward: PX4 adds `FF · ω_sp` to the torque (before the yaw torque
+    /// filter), ArduPilot `FF · FLTT(target)` in the mixer.
+    pub rate_ff: f64,
     /// The controller's difference equations.
     pub law: SampledLaw,
 }
@@ -193,6 +196,7 @@ struct Stepper {
     gains: [f64; 4],
     every: usize,
     latency: usize,
+    ff: f64,
 }
 
 impl Stepper {
@@ -229,7 +233,7 @@ impl Stepper {
                 let published = if attitude_step { -kr * measured } else { ctrl[0] };
                 let setpoint = if self.latency == 0 { published } else { ctrl[0] };
                 let error = setpoint - rate;
-                let torque = kp * error + ctrl[1] - kd * accel;
+                let torque = kp * error + ctrl[1] - kd * accel + self.ff * setpoint;
                 next_ctrl[0] = published;
                 next_ctrl[1] = ctrl[1] + ki * error * h;
                 match torque_cutoff_hz {
@@ -254,7 +258,7 @@ impl Stepper {
                 let derivative = ctrl[3] + alpha(h, fltd_hz) * ((error - ctrl[2]) / h - ctrl[3]);
                 let integrator = ctrl[4] + error * ki * h;
                 next_ctrl = vec![published, filtered_target, error, derivative, integrator];
-                kp * error + integrator + kd * derivative
+                kp * error + integrator + kd * derivative + self.ff * filtered_target
             }
         };
         let u_now = if self.whole == 0 { u } else { v[self.whole - 1] };
@@ -320,6 +324,9 @@ impl Sampling {
         if !(self.compute_delay.is_finite() && self.compute_delay >= 0.0) {
             return Err(Error::InvalidArgument(format!("computation delay {} s must be >= 0", self.compute_delay)));
         }
+        if !(self.rate_ff.is_finite() && self.rate_ff >= 0.0) {
+            return Err(Error::InvalidArgument(format!("rate feed-forward {} must be finite and >= 0", self.rate_ff)));
+        }
         self.sensor_filter.validate("sensor filter")
     }
 
@@ -380,6 +387,7 @@ impl Sampling {
                 gains: *gains,
                 every: self.attitude_every,
                 latency,
+                ff: self.rate_ff,
             };
             let f = figures(&st, ws, wr, tau)?;
             worst = Some(match worst {
@@ -578,6 +586,7 @@ mod tests {
                 compute_delay: 0.0,
                 hold_in_model: false,
                 sensor_filter: FilterChain::NONE,
+                rate_ff: 0.0,
                 law: SampledLaw::Px4 { deriv_filter: n, torque_cutoff_hz: None },
             };
             let f = s.evaluate(&plant, &g, &ws, &wr).unwrap();
@@ -601,6 +610,7 @@ mod tests {
             compute_delay: 0.0,
             hold_in_model: false,
             sensor_filter: FilterChain::NONE,
+            rate_ff: 0.0,
             law: SampledLaw::ArduPilot { fltt_hz: 20.0, flte_hz: 0.0, fltd_hz: 20.0 },
         };
         let f = s.evaluate(&plant, &[2.0, 0.4, 0.005, 3.3], &ws, &wr).unwrap();

@@ -211,7 +211,9 @@ impl Controller {
             let step = (dv - self.x_f[i]) * (1.0 - (-n * h).exp());
             let d = step / h;
             self.x_f[i] += step;
-            tau[i] = ap.output[i].step(kp[i] * e + ki[i] * self.e_i[i] + sign * kd[i] * d);
+            // The rate feed-forward on the (target-filtered) setpoint, inside the attitude loop.
+            let ff = ap.cfg.elements[i].rate_ff * wt;
+            tau[i] = ap.output[i].step(kp[i] * e + ki[i] * self.e_i[i] + sign * kd[i] * d + ff);
             integrand[i] = e;
         }
         (tau, integrand)

@@ -412,3 +412,32 @@ fn px4_defaults_and_ranges_are_those_of_each_release() {
     assert!(yaw("px4@1.16").clone().set("MC_YAWRATE_K", 0.0).is_ok());
     assert!(yaw("px4@1.17").clone().set("MC_YAWRATE_K", 0.0).is_err());
 }
+
+/// Issue 20 item 6: the exported file says which parameters need a reboot, and a QGC file
+/// carries the vehicle's system id (from `--params`, or `--sysid`), which QGroundControl checks.
+#[test]
+fn exported_files_say_reboot_and_carry_the_vehicles_system_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let vehicle = dir.path().join("v.params");
+    std::fs::write(&vehicle, "7\t1\tIMU_GYRO_CUTOFF\t40\t9\n").unwrap();
+    let run = |extra: &[&str], name: &str| {
+        let file = dir.path().join(name);
+        let out = tune()
+            .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", PITCH])
+            .args(extra)
+            .args(["--emit", "px4"])
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        std::fs::read_to_string(&file).unwrap()
+    };
+    let text = run(&[], "a.params");
+    assert!(text.contains("# REBOOT the vehicle after loading: IMU_GYRO_RATEMAX, IMU_INTEG_RATE"), "{text}");
+    assert!(text.lines().filter(|l| !l.starts_with('#')).all(|l| l.starts_with("1\t1\t")), "{text}");
+    let text = run(&["--params", vehicle.to_str().unwrap()], "b.params");
+    assert!(text.lines().filter(|l| !l.starts_with('#')).all(|l| l.starts_with("7\t1\t")), "{text}");
+    let text = run(&["--params", vehicle.to_str().unwrap(), "--sysid", "42"], "c.params");
+    assert!(text.lines().filter(|l| !l.starts_with('#')).all(|l| l.starts_with("42\t1\t")), "{text}");
+    tune().args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4", "--sysid", "0", PITCH]).assert().code(2);
+}

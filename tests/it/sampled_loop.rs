@@ -65,7 +65,9 @@ fn loop_at(plant: &AxisPlant, p: &Profile, lm: &LoopModel, g: &[f64; 4], h: f64,
         let pi = kp + ki * h * zi / (1.0 - zi);
         let out =
             if p.has("MC_YAW_TQ_CUTOFF") { one_pole(h, p.get("MC_YAW_TQ_CUTOFF"), zi) } else { C64::new(1.0, 0.0) };
-        (out * pi * kr * lag, out * pi, out * kd)
+        // + FF·ω_sp, before the torque filter.
+        let ff = p.get(&attune::autopilot::px4::rate_name(p.axis, "FF"));
+        (out * (pi + ff) * kr * lag, out * pi, out * kd)
     } else {
         // AC_PID::update_all: FLTT on the target, FLTE on the error, the backward difference
         // through FLTD, the integrator updated before the output.
@@ -77,7 +79,8 @@ fn loop_at(plant: &AxisPlant, p: &Profile, lm: &LoopModel, g: &[f64; 4], h: f64,
         let f = |n: &str| p.get(&format!("ATC_RAT_{ax}_{n}"));
         let (ft, fe, fd) = (one_pole(h, f("FLTT"), zi), one_pole(h, f("FLTE"), zi), one_pole(h, f("FLTD"), zi));
         let c = kp + ki * h / (1.0 - zi) + kd * fd * (1.0 - zi) / h;
-        (c * fe * ft * kr * lag, c * fe, C64::new(0.0, 0.0))
+        // + FF·FLTT(target), in the mixer.
+        (c * fe * ft * kr * lag + f("FF") * ft * kr * lag, c * fe, C64::new(0.0, 0.0))
     };
     let r = -xt / (1.0 + xt * pt + xq * pq + xa * pa);
     (1.0 + pt * r, r)
@@ -140,6 +143,8 @@ fn ardupilot_figures_agree_with_the_z_domain_ac_pid_for_every_release_and_axis()
             check(spec, model, "hbw", &[], &[1]);
         }
     }
+    // A vehicle's rate feed-forward is in the loop (issue 20 item 4).
+    check("ardupilot@4.5", "data/pitch.toml", "hbw", &[("ATC_RAT_PIT_FF", 0.1)], &[1]);
 }
 
 /// PX4 with the attitude loop at the rate loop's rate, where the loop is single-rate and the
@@ -151,6 +156,27 @@ fn px4_figures_agree_with_the_z_domain_rate_control_for_every_release_and_axis()
             check(spec, model, "lbw", &[("IMU_INTEG_RATE", 400.0)], &[0, 1]);
         }
     }
+    check("px4@1.16", "data/yaw.toml", "lbw", &[("IMU_INTEG_RATE", 400.0), ("MC_YAWRATE_FF", 0.2)], &[0, 1]);
+}
+
+/// The rate feed-forward changes the loop: the same gains with and without a vehicle's FF
+/// give different figures, in the continuous and in the sampled evaluation alike.
+#[test]
+fn a_vehicles_rate_feed_forward_is_in_the_loop() {
+    let g = "kp=0.15,ki=0.2,kd=0.003,kr=6.5";
+    let run = |set: &str| {
+        let mut a = vec!["analyze", "--arch", "cascade", "--req", "lbw", "--autopilot", "px4@1.15", "--gains", g];
+        if !set.is_empty() {
+            a.extend(["--set", set]);
+        }
+        a.push("data/pitch.toml");
+        tune_json(&a).1
+    };
+    let (off, on) = (run(""), run("MC_PITCHRATE_FF=0.3"));
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!((f(&on, "jr") - f(&off, "jr")).abs() > 0.01 * f(&off, "jr"), "{on}\n{off}");
+    let (so, sn) = (f(&off["sampled"], "jr"), f(&on["sampled"], "jr"));
+    assert!((sn - so).abs() > 0.01 * so, "sampled {sn} vs {so}");
 }
 
 /// A time-domain simulation of PX4's two-rate loop, independent of the library's: the plant's

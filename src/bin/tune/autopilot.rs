@@ -15,6 +15,8 @@ pub struct Config {
     pub spec: ProfileSpec,
     pub params: Option<(PathBuf, ParamFile)>,
     pub sets: Vec<(String, f64)>,
+    /// `--sysid`.
+    pub sysid: Option<u32>,
 }
 
 /// Validates `--autopilot`, reads `--params`, parses `--set` (before any work).
@@ -47,7 +49,7 @@ pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
         }
         sets.push((n, v));
     }
-    Ok(Some(Config { spec, params, sets }))
+    Ok(Some(Config { spec, params, sets, sysid: lp.sysid }))
 }
 
 /// A library error's reason without its kind ("invalid argument: ").
@@ -67,6 +69,9 @@ pub struct Applied {
     pub params_file: Option<PathBuf>,
     /// The vehicle's values (an export writes only the parameters that differ).
     pub vehicle: Option<std::collections::BTreeMap<String, f64>>,
+    /// The vehicle's MAVLink system and component ids for a QGC file (`--sysid`, else the
+    /// --params file's, else 1 and 1).
+    pub vehicle_ids: (u32, u32),
 }
 
 impl Config {
@@ -132,6 +137,14 @@ impl Config {
             missing,
             params_file: self.params.as_ref().map(|p| p.0.clone()),
             vehicle: self.params.as_ref().map(|p| p.1.values.clone()),
+            vehicle_ids: {
+                let file = self.params.as_ref().and_then(|p| p.1.ids);
+                match (self.sysid, file) {
+                    (Some(id), f) => (id, f.map_or(1, |f| f.1)),
+                    (None, Some(f)) => f,
+                    (None, None) => (1, 1),
+                }
+            },
         })
     }
 }

@@ -261,12 +261,19 @@ pub fn write(
     }
     comment.extend(lines);
     comment.extend(clamps.iter().map(|c| format!("clamped: {c}")));
+    let reboot: Vec<&str> =
+        params.iter().map(|(n, _)| n.as_str()).filter(|n| attune::autopilot::needs_reboot(n)).collect();
+    if !reboot.is_empty() {
+        let line = format!("REBOOT the vehicle after loading: {} take effect only at boot", reboot.join(", "));
+        notes.push(line.clone());
+        comment.push(line);
+    }
     if axes.iter().any(|a| a.applied.vehicle.is_some()) {
         comment.push(format!("only the parameters that differ from the vehicle's file ({} of them)", params.len()));
     }
     for (fmt, path) in targets {
         let text = match fmt {
-            Format::Px4 => qgc_file(&params, &comment),
+            Format::Px4 => qgc_file(&params, &comment, axes.first().map_or((1, 1), |a| a.applied.vehicle_ids)),
             Format::Px4Shell => px4_shell(&params, &comment),
             Format::ArduPilot => ardupilot_file(&params, &comment),
         };

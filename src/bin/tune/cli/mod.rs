@@ -213,6 +213,10 @@ pub struct AutopilotArgs {
     /// setting and where its value came from.
     #[arg(long = "set", value_name = "NAME=VALUE", requires = "autopilot")]
     pub set: Vec<String>,
+    /// The vehicle's MAVLink system id for `--emit px4` (QGroundControl refuses a file whose id
+    /// differs from the vehicle's); default: the --params file's, else 1.
+    #[arg(long, value_name = "ID", requires = "autopilot", value_parser = clap::value_parser!(u32).range(1..=255))]
+    pub sysid: Option<u32>,
 }
 
 /// The multi-start search (shared by `tune` and `tune sweep`).
