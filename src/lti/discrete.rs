@@ -15,6 +15,10 @@ use super::TransferFunction;
 use crate::error::{Error, Result};
 use crate::linalg::C64;
 
+/// The largest relative error of a continuous pole, under a rounding of the z-domain
+/// coefficients in their last bit, that a conversion accepts.
+pub const MAX_POLE_ERROR: f64 = 1e-4;
+
 /// The continuous model of a z-domain transfer function `num(z)/den(z)` (descending powers of
 /// `z`) sampled with a zero-order hold every `ts` seconds.
 pub fn d2c_zoh(num: &[f64], den: &[f64], ts: f64) -> Result<TransferFunction> {
@@ -68,6 +72,30 @@ pub fn d2c_zoh(num: &[f64], den: &[f64], ts: f64) -> Result<TransferFunction> {
                     crate::fmt_short(p.re, 6)
                 )));
             }
+        }
+    }
+    // The poles near z = 1 of a short sample time are ill-determined by the coefficients: a
+    // rounding of each coefficient in its last bit moves a root by
+    // δp ≈ ε Σ|dₖ||p|^{n−k}/|den'(p)|, and the continuous pole a = ln(p)/T by δp/(|p| T).
+    // Beyond MAX_POLE_ERROR of |a| the model is not the file's to that precision: refused.
+    let scale_den: Vec<f64> = den.iter().map(|c| c.abs()).collect();
+    for &p in &poles {
+        if (p - 1.0).norm() <= 1e-12 {
+            continue;
+        }
+        let a = p.ln() / ts;
+        let spread = poly::eval(&scale_den, C64::new(p.norm(), 0.0)).re;
+        let dp = 4.0 * f64::EPSILON * spread / poly::eval_derivative(&den, p).norm();
+        let rel = dp / (p.norm() * ts * a.norm());
+        if !(rel <= MAX_POLE_ERROR) {
+            return Err(Error::InvalidArgument(format!(
+                "ts = {ts} s is too short for z-domain coefficients: the pole at z = {} (s = {} rad/s) moves by {:.1e} \
+                 of itself when the coefficients are rounded in their last digit, so the file does not determine the \
+                 model; give it in s (without ts), or at the sample time it was identified at",
+                crate::fmt_short(p.re, 12),
+                crate::fmt_short(a.re, 6),
+                rel
+            )));
         }
     }
     // Residues of (num − D den)/den.
@@ -178,6 +206,24 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Issue 22: at ts = 1 µs the poles of a rate-loop model sit within 1e-4 of z = 1, where
+    /// double-precision coefficients no longer determine them; the conversion said nothing and
+    /// gave J_S 1.181 for 1.080. Now refused with the reason; at 2.5 ms and 0.1 ms it is exact.
+    #[test]
+    fn regression_too_short_a_sample_time_is_refused() {
+        let g = TransferFunction::new(vec![9216.69, 23244.8], vec![1.0, 20.8856, 110.458, 860.449]).unwrap();
+        for ts in [0.0025, 1e-4] {
+            let (nz, dz) = c2d(&g, ts);
+            let back = d2c_zoh(&nz, &dz, ts).unwrap();
+            for w in [1.0, 10.0, 100.0] {
+                assert!((back.freqresp(w) - g.freqresp(w)).norm() <= 1e-5 * g.freqresp(w).norm(), "ts {ts}");
+            }
+        }
+        let (nz, dz) = c2d(&g, 1e-6);
+        let e = d2c_zoh(&nz, &dz, 1e-6).unwrap_err().to_string();
+        assert!(e.contains("too short") && e.contains("give it in s"), "{e}");
     }
 
     #[test]
