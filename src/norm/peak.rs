@@ -154,3 +154,55 @@ mod tests {
         }
     }
 }
+
+/// The peak of `|k Π(jω − zᵢ)/Π(jω − pᵢ)|` (a stable SISO zero–pole–gain model), evaluated in
+/// product form, which is accurate to a few roundoffs at every `ω`, also inside a cluster of
+/// lightly damped poles where any realisation's frequency response is not. Candidates: a
+/// logarithmic grid, and around every pole its own frequency ± multiples of its damping; the
+/// best few are refined. A dense check, not a certificate. Returns `(value, ω)`.
+pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg::C64], hints: &[f64]) -> (f64, f64) {
+    use crate::linalg::C64;
+    let mag = |w: f64| {
+        let s = C64::new(0.0, w);
+        let mut v = gain.abs();
+        for z in zeros {
+            v *= (s - z).norm();
+        }
+        for p in poles {
+            v /= (s - p).norm();
+        }
+        if v.is_nan() {
+            0.0
+        } else {
+            v
+        }
+    };
+    let mut cand: Vec<f64> = vec![0.0];
+    let scale = poles.iter().chain(zeros).map(|p| p.norm()).filter(|w| *w > 0.0);
+    let (lo, hi) = scale.fold((f64::INFINITY, 0.0f64), |(a, b), w| (a.min(w), b.max(w)));
+    let (lo, hi) = if lo.is_finite() { (lo * 1e-3, hi * 1e3) } else { (1e-3, 1e3) };
+    cand.extend((0..=2000).map(|i| lo * (hi / lo).powf(i as f64 / 2000.0)));
+    for p in poles.iter().filter(|p| p.im > 0.0) {
+        let d = p.re.abs().max(p.norm() * 1e-15);
+        cand.extend((-40..=40).map(|k| p.im + k as f64 * 0.25 * d).filter(|w| *w > 0.0));
+    }
+    cand.extend(hints.iter().copied().filter(|w| w.is_finite() && *w >= 0.0));
+    let mut vals: Vec<(f64, f64)> = cand.iter().map(|&w| (mag(w), w)).collect();
+    vals.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut best = vals[0];
+    for &(v, w) in vals.iter().take(8).filter(|(_, w)| *w > 0.0) {
+        // The relative width to expect: the nearest pole's damping relative to its frequency.
+        let width = poles
+            .iter()
+            .map(|p| (p.re.abs() / p.norm().max(1e-300), (p.im.abs() - w).abs()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(0.1, |x| x.0.clamp(1e-15, 0.1));
+        let (wr, vr, _) = refine_peak_tol(mag, w, width, 1e-10);
+        for c in [(v, w), (vr, wr)] {
+            if c.0 > best.0 {
+                best = c;
+            }
+        }
+    }
+    (best.0, best.1)
+}

@@ -85,3 +85,42 @@ fn unreadable_file() {
         .code(2)
         .stderr(predicate::str::contains("no/such/file.toml: cannot read"));
 }
+
+/// Issue 22: a `[zpk]` model is stable exactly when the poles it gives are, and its norm is its
+/// product form's, not an ill-conditioned realisation's. References: mpmath 1.3.0 at 40 digits,
+/// the product form maximised by golden section (the commands are in the closing note of
+/// issue 22). Before: the cluster read UNSTABLE, naming a pole 1.07e-6 + j1.0 that is not in
+/// the file; the 100-pole model's realisation gave 1.53e15.
+#[test]
+fn regression_zpk_stability_and_norm_are_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let cluster = dir.path().join("cluster.toml");
+    std::fs::write(
+        &cluster,
+        "[zpk]\nzeros = []\ngain = 1.0\npoles = [[-1e-6, 1.0], [-1e-6, -1.0], [-1e-6, 1.000001], [-1e-6, -1.000001], \
+         [-1e-6, 1.000002], [-1e-6, -1.000002]]\n",
+    )
+    .unwrap();
+    let mut poles = Vec::new();
+    for k in 0..50 {
+        let w = 0.09 * (8.4f64 / 0.09).powf(k as f64 / 49.0);
+        let z = 0.01;
+        let (re, im) = (-z * w, w * (1.0 - z * z).sqrt());
+        poles.push(format!("[{re:?}, {im:?}]"));
+        poles.push(format!("[{re:?}, {:?}]", -im));
+    }
+    let many = dir.path().join("p100.toml");
+    std::fs::write(&many, format!("[zpk]\nzeros = []\ngain = 1.0\npoles = [{}]\n", poles.join(", "))).unwrap();
+    for (file, want, at) in
+        [(&cluster, 6.24998125004375e16, 1.0000009999985), (&many, 1057444585442.77, 0.1188228458692808)]
+    {
+        let out = tune().args(["norm", "--format", "json"]).arg(file).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let row = &v.as_array().map_or(&v, |a| &a[0]);
+        assert_eq!(row["stable"], true, "{row}");
+        let (h, w) = (row["hinf"].as_f64().unwrap(), row["peak_rad_s"].as_f64().unwrap());
+        assert!((h - want).abs() <= 1e-9 * want, "{}: {h} vs {want}", file.display());
+        assert!((w - at).abs() <= 1e-6 * at, "{}: at {w} vs {at}", file.display());
+    }
+}

@@ -56,8 +56,38 @@ pub fn run(c: Config) -> Result<Exit> {
                 continue;
             }
         };
-        match hinf_norm(&sys, &c.opts) {
-            Ok(r) => {
+        // A [zpk] file gives the poles: stability is theirs, exactly.
+        let opts = match model.lti() {
+            Ok(attune::spec::LtiModel::Zpk(z, _)) => {
+                attune::norm::HinfOptions { known_poles: Some(z.poles.clone()), ..c.opts.clone() }
+            }
+            _ => c.opts.clone(),
+        };
+        let zpk = match model.lti() {
+            Ok(attune::spec::LtiModel::Zpk(z, _)) => Some(z.clone()),
+            _ => None,
+        };
+        match hinf_norm(&sys, &opts) {
+            Ok(mut r) => {
+                // A [zpk] model's own product form is the reference: where the realisation's
+                // value disagrees (a cluster of lightly damped poles), the product form's peak
+                // is reported, and the run says so.
+                if let (Some(z), true) = (&zpk, r.stability.is_stable()) {
+                    let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
+                    let (v, w) = attune::norm::zpk_peak(z.gain, &z.zeros, &z.poles, &hints);
+                    if (v - r.value).abs() > 1e-9 * v.max(r.value) {
+                        eprintln!(
+                            "note: {}: the realisation gives {}, the file's product form {} at {} rad/s; the product \
+                             form is reported (the realisation of these clustered poles is ill-conditioned)",
+                            path.display(),
+                            crate::fmt::num(r.value, 10),
+                            crate::fmt::num(v, 10),
+                            crate::fmt::num(w, 10)
+                        );
+                        r.value = v;
+                        r.peak_rad_s = Some(w);
+                    }
+                }
                 let pole = match r.stability {
                     Stability::Stable => None,
                     Stability::Unstable { pole } | Stability::ImaginaryAxisPole { pole } => Some([pole.re, pole.im]),

@@ -65,11 +65,15 @@ pub struct HinfOptions {
     pub max_iter: usize,
     /// Frequencies (rad/s) where the peak is likely, e.g. the previous peak in an optimisation.
     pub hints: Vec<f64>,
+    /// The system's poles when they are known exactly (a `[zpk]` file gives them): stability
+    /// is decided on them, not on the realisation's computed eigenvalues, which a cluster of
+    /// lightly damped poles moves by far more than its damping.
+    pub known_poles: Option<Vec<C64>>,
 }
 
 impl Default for HinfOptions {
     fn default() -> Self {
-        HinfOptions { rel_tol: 1e-10, max_iter: 50, hints: Vec::new() }
+        HinfOptions { rel_tol: 1e-10, max_iter: 50, hints: Vec::new(), known_poles: None }
     }
 }
 
@@ -185,7 +189,11 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     }
     let fr = FreqResponse::new(sys);
     let mut hcopy = fr.h.clone();
-    let poles = hqr(hcopy.as_mut_slice(), n, DEFAULT_MAX_ITER)?;
+    let known = opts.known_poles.as_ref().filter(|k| k.len() == n);
+    let poles = match known {
+        Some(k) => k.clone(),
+        None => hqr(hcopy.as_mut_slice(), n, DEFAULT_MAX_ITER)?,
+    };
     let norm_a = one_norm(&fr.h);
     // Stability with a tolerance scaled to the matrix.
     let mut rightmost: Option<C64> = None;
@@ -199,7 +207,8 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
         // closer to the axis than a few of those is on it, numerically. The margin is kept
         // small (4nε‖A‖) so that a stiff model's slow poles (−1 beside −1e12) are not called
         // axis poles; an unstable verdict always names an eigenvalue of A.
-        let tol = 4.0 * n as f64 * f64::EPSILON * norm_a.max(p.norm());
+        // Known poles are exact: the axis is the axis.
+        let tol = if known.is_some() { 0.0 } else { 4.0 * n as f64 * f64::EPSILON * norm_a.max(p.norm()) };
         if p.re > tol || p.re >= -tol {
             let stability =
                 if p.re > tol { Stability::Unstable { pole: p } } else { Stability::ImaginaryAxisPole { pole: p } };
