@@ -139,22 +139,6 @@ fn brent_max(g: &mut impl FnMut(f64) -> f64, a: f64, b: f64, c: f64, fb: f64, to
     (x, -fx)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sharp_resonance_peak_value_to_machine_precision() {
-        for &zeta in &[0.3, 1e-2, 1e-4, 1e-6] {
-            let f = |w: f64| 1.0 / ((1.0 - w * w).powi(2) + (2.0 * zeta * w).powi(2)).sqrt();
-            let want = 1.0 / (2.0 * zeta * (1.0f64 - zeta * zeta).sqrt());
-            let (w, v, _) = refine_peak(f, 1.0 + 3.0 * zeta, zeta);
-            assert!((v - want).abs() <= 1e-13 * want, "zeta {zeta}: {v} vs {want}");
-            assert!((w - (1.0 - 2.0 * zeta * zeta).sqrt()).abs() < 1e-6 * zeta.max(1e-3));
-        }
-    }
-}
-
 /// The peak of `|k Π(jω − zᵢ)/Π(jω − pᵢ)|` (a stable SISO zero–pole–gain model), evaluated in
 /// product form, which is accurate to a few roundoffs at every `ω`, also inside a cluster of
 /// lightly damped poles where any realisation's frequency response is not. Candidates: a
@@ -205,4 +189,20 @@ pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg:
         }
     }
     (best.0, best.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sharp_resonance_peak_value_to_machine_precision() {
+        for &zeta in &[0.3, 1e-2, 1e-4, 1e-6] {
+            let f = |w: f64| 1.0 / ((1.0 - w * w).powi(2) + (2.0 * zeta * w).powi(2)).sqrt();
+            let want = 1.0 / (2.0 * zeta * (1.0f64 - zeta * zeta).sqrt());
+            let (w, v, _) = refine_peak(f, 1.0 + 3.0 * zeta, zeta);
+            assert!((v - want).abs() <= 1e-13 * want, "zeta {zeta}: {v} vs {want}");
+            assert!((w - (1.0 - 2.0 * zeta * zeta).sqrt()).abs() < 1e-6 * zeta.max(1e-3));
+        }
+    }
 }
