@@ -397,3 +397,63 @@ fn regression_px4_1_15_yaw_gains_fail_in_1_16_as_sampled() {
     let resonant = f.stable && f.jr > 10.0 && f.jr_peak_rad_s.is_some_and(|w| (w - 15.2).abs() < 1.0);
     assert!(!f.stable || resonant, "{f:?}");
 }
+
+/// The table of the issue, redone (run with `--ignored --nocapture`): for each autopilot,
+/// release and axis, the design tuned on the continuous loop only (before) and with the
+/// sampled check (after), each with its continuous and its sampled figures.
+#[test]
+#[ignore]
+fn print_the_before_after_table() {
+    use attune::tuning::{tune::tune_exact_delay, Problem, SampledCheck, TuneOptions};
+    let specs =
+        ["px4@1.13", "px4@1.14", "px4@1.15", "px4@1.16", "px4@1.17", "ardupilot@4.4", "ardupilot@4.5", "ardupilot@4.6"];
+    println!("| profile | axis | req | before: J_S / J_R | as sampled | after: J_S / J_R | as sampled | W_R × |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for spec in specs {
+        for (model, axis) in
+            [("data/roll.toml", Axis::Roll), ("data/pitch.toml", Axis::Pitch), ("data/yaw.toml", Axis::Yaw)]
+        {
+            for req in ["hbw", "lbw"] {
+                let plant = plant(model);
+                let p = Profile::new(ProfileSpec::parse(spec).unwrap(), axis);
+                let lm = p.loop_model(Included::default()).unwrap();
+                let r = attune::spec::Requirement::builtin(req).unwrap();
+                let def = TuneOptions::default();
+                let ranges = p.gain_ranges(1.0);
+                let bounds =
+                    std::array::from_fn(|i| (ranges[i].0.max(def.bounds[i].0), ranges[i].1.unwrap_or(def.bounds[i].1)));
+                let opts = TuneOptions { bounds, ..def };
+                let base =
+                    Problem::new(plant.with_extra_delay(lm.extra_delay).unwrap(), lm.law().unwrap(), r.ws, r.wr, 3)
+                        .unwrap();
+                let (_, before) = tune_exact_delay(&base, &opts).unwrap();
+                let g = before.analysis.gains.values;
+                let fb = lm.sampling.evaluate(&plant, &g, &r.ws, &r.wr).unwrap();
+                let checked = base
+                    .clone()
+                    .with_sampling(Some(SampledCheck { plant: plant.clone(), sampling: lm.sampling.clone() }))
+                    .unwrap();
+                let (_, after) = tune_exact_delay(&checked, &opts).unwrap();
+                let fa = after.analysis.sampled.unwrap();
+                let s = |f: &attune::loops::sampled::SampledFigures| {
+                    if f.stable {
+                        format!("{:.4} / {:.4}", f.js, f.jr)
+                    } else {
+                        "UNSTABLE".into()
+                    }
+                };
+                println!(
+                    "| {spec} | {} | {req} | {:.4} / {:.4} | {} | {:.4} / {:.4} | {} | {:.4} |",
+                    axis.name(),
+                    before.analysis.js,
+                    before.analysis.jr,
+                    s(&fb),
+                    after.analysis.js,
+                    after.analysis.jr,
+                    s(&fa),
+                    after.wr_factor
+                );
+            }
+        }
+    }
+}
