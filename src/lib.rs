@@ -12,15 +12,21 @@
 //!
 //! * [`linalg`]: Hessenberg/QR kernels with iteration caps,
 //! * [`lti`]: state space, transfer functions, zpk, interconnections, Padé, frequency response,
+//!   discrete-to-continuous conversion,
 //! * [`norm`]: the H∞ norm (Hamiltonian method of Boyd–Balakrishnan/Bruinsma–Steinbuch),
-//! * [`arch`], [`weights`]: the two control laws and the requirement weights,
-//! * [`loops`]: the axis plant and the closed loops around it,
+//! * [`arch`], [`weights`], [`axis`]: the two control laws with the autopilots' loop elements,
+//!   the requirement weights, the body axes,
+//! * [`loops`]: the axis plant, the closed loops around it, and the loop as an autopilot samples
+//!   it ([`loops::sampled`]),
 //! * [`metrics`], [`response`]: bandwidths, margins, time and frequency responses,
 //! * [`tuning`]: the structured H∞ synthesis (the problem, the SQP optimiser, robust families),
+//! * [`ident`]: identification of an axis model from flight data,
+//! * [`autopilot`]: PX4 and ArduPilot profiles (their loops, defaults, ranges and parameter
+//!   files),
+//! * [`sim`]: simulation on SO(3),
 //! * [`spec`]: the TOML documents (models, requirements, gains), converted into domain types
 //!   (`tuning` still takes `spec::Uncertainty` from it),
-//! * [`sim`], [`sweep`], [`export`], [`plot`]: simulation on SO(3), batch runs, PX4 export,
-//!   figures.
+//! * [`sweep`], [`plot`]: batch runs and figures.
 //!
 //! ```
 //! use attune::lti::TransferFunction;

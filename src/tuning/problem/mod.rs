@@ -6,7 +6,7 @@
 //!   method ([`hinf_norm`]); these are the values the optimiser accepts steps on;
 //! * on a frequency grid with the same rational model, to find every local peak of
 //!   `|W_S S(jω)|` and `|W_R R(jω)|` and its gradient with respect to the gains: at a peak
-//!   `ω_i`, `∂|F|/∂g = Re(F̄ ∂F/∂g)/|F|` with `∂F/∂g` from [`loop_point_with_gradient`]; this is
+//!   `ω_i`, `∂|F|/∂g = Re(F̄ ∂F/∂g)/|F|` with `∂F/∂g` from [`loop_point_with_gradient`](crate::loops::loop_point_with_gradient); this is
 //!   the subgradient of the H∞ norm formed from the (scalar) singular vectors at the peak.
 //!   The certified peak is always among them, so a peak narrower than the grid is not missed.
 //!
