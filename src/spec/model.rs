@@ -170,6 +170,10 @@ pub struct Model {
     pub rate_warnings: Vec<String>,
     /// Which autopilot elements the model's response already contains (`includes = [...]`).
     pub includes: crate::autopilot::Included,
+    /// Whose normalised torque the input is (`normalization = "px4"` or `"ardupilot"`): their
+    /// mixers scale it differently (quad X roll/pitch: ±0.707 per motor in PX4's allocation,
+    /// ±0.5 in ArduPilot's), so a model of one is about 3 dB off in the other's loop.
+    pub normalization: Option<crate::autopilot::Autopilot>,
     /// The sample time of a discrete `[tf]` (`tf.ts`), which was converted to the continuous
     /// model its zero-order-hold sampling reproduces.
     pub sample_time: Option<f64>,
@@ -262,6 +266,23 @@ impl Model {
                 }
             }
         }
+        let normalization = match doc.normalization.as_deref() {
+            None => None,
+            Some("px4") => Some(crate::autopilot::Autopilot::Px4),
+            Some("ardupilot") => Some(crate::autopilot::Autopilot::ArduPilot),
+            Some(other) => return Err(SpecError::new(
+                "normalization",
+                format!(
+                    "unknown autopilot `{other}`: use \"px4\" or \"ardupilot\" (whose normalised torque the input is)"
+                ),
+            )),
+        };
+        if normalization.is_some() && input != InputKind::Normalized {
+            return Err(SpecError::new(
+                "normalization",
+                "only meaningful with a normalised input (not input = \"torque\")",
+            ));
+        }
         let identification = doc.identification;
         let unc = match doc.uncertainty {
             Some(u) => Some(uncertainty(u, doc.frd.is_some())?),
@@ -291,6 +312,7 @@ impl Model {
                 warnings: Vec::new(),
                 rate_warnings: Vec::new(),
                 includes,
+                normalization,
                 sample_time: None,
                 identification,
             });
@@ -390,6 +412,7 @@ impl Model {
             warnings,
             rate_warnings,
             includes,
+            normalization,
             sample_time,
             identification,
         })

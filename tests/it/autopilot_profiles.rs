@@ -441,3 +441,23 @@ fn exported_files_say_reboot_and_carry_the_vehicles_system_id() {
     assert!(text.lines().filter(|l| !l.starts_with('#')).all(|l| l.starts_with("42\t1\t")), "{text}");
     tune().args(["--arch", "cascade", "--req", "lbw", "--autopilot", "px4", "--sysid", "0", PITCH]).assert().code(2);
 }
+
+/// Issue 20 item 5 (in part): a model records whose normalised torque its input is, and a loop
+/// of the other autopilot warns that the loop gain is off; an unknown name is refused naming
+/// the key.
+#[test]
+fn a_model_of_one_autopilots_normalisation_warns_in_the_others_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(PITCH).unwrap();
+    let at = text.find("[tf]").unwrap();
+    let model = dir.path().join("m.toml");
+    std::fs::write(&model, format!("{}normalization = \"px4\"\n\n{}", &text[..at], &text[at..])).unwrap();
+    let run =
+        |ap: &str| tune().args(["--arch", "cascade", "--req", "lbw", "--autopilot", ap]).arg(&model).output().unwrap();
+    let other = run("ardupilot");
+    assert!(String::from_utf8_lossy(&other.stderr).contains("the input is PX4's normalised torque"));
+    let same = run("px4");
+    assert!(!String::from_utf8_lossy(&same.stderr).contains("normalised torque (normalization"));
+    std::fs::write(&model, format!("{}normalization = \"betaflight\"\n\n{}", &text[..at], &text[at..])).unwrap();
+    tune().arg("norm").arg(&model).assert().code(2).stderr(predicate::str::contains("key `normalization`"));
+}

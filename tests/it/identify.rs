@@ -235,7 +235,12 @@ fn tune_identify_reads_a_ulog_and_writes_a_model_that_tune_reads() {
     assert!((delay - mem.delay()).abs() < 2e-4, "{delay} vs {}", mem.delay());
     // The model file: tune reads it as it is, with its provenance and what it includes.
     let text = std::fs::read_to_string(&model).unwrap();
-    assert!(text.contains("[identification]") && text.contains("includes = [\"sampling\", \"gyro_filter\"]"), "{text}");
+    assert!(
+        text.contains("[identification]")
+            && text.contains("includes = [\"sampling\", \"gyro_filter\"]")
+            && text.contains("normalization = \"px4\""),
+        "{text}"
+    );
     let (code, t) = tune_json(&["--arch", "cascade", "--req", "lbw", model.to_str().unwrap()]);
     assert!(matches!(code, Some(0) | Some(1)), "{t}");
     // The FRD file is tune's [frd] CSV.

@@ -5,7 +5,7 @@ use crate::exit::{bad, bad_input};
 use crate::io::read_text;
 use anyhow::Context as _;
 use anyhow::Result;
-use attune::autopilot::{Included, LoopModel, ParamFile, Profile, ProfileSpec, Role};
+use attune::autopilot::{LoopModel, ParamFile, Profile, ProfileSpec, Role};
 use attune::spec::Axis;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -81,10 +81,25 @@ impl Config {
     pub fn apply(
         &self,
         axis: Option<Axis>,
-        included: Included,
+        model: &attune::spec::Model,
         model_path: &Path,
         multi_axis: bool,
     ) -> Result<Applied> {
+        let included = model.includes;
+        // Whose normalised torque the model's input is: another autopilot's mixer scales it
+        // differently, so the loop gain is off (about 3 dB on a quad X's roll and pitch).
+        if let Some(n) = model.normalization.filter(|&n| n != self.spec.autopilot) {
+            eprintln!(
+                "warning: {}: the input is {}'s normalised torque (normalization = \"{}\"), but the loop is {}'s, whose \
+                 mixer scales it differently (quad X roll/pitch: ±0.707 per motor in PX4, ±0.5 in ArduPilot, about 3 dB): \
+                 scale the model's gain for this airframe, or identify it from a log of the {} loop",
+                model_path.display(),
+                n.display(),
+                n.name(),
+                self.spec.autopilot.display(),
+                self.spec.autopilot.display()
+            );
+        }
         let axis = axis.ok_or_else(|| {
             bad_input(format!(
                 "--autopilot: the axis of {} is unknown (its parameters differ per axis): give --axis or set axis in the model file",

@@ -119,7 +119,7 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     let loaded = plants.nominal();
     let axis = args.export.axis.map(Into::into).or(loaded.model.axis);
     let applied = match &cfg {
-        Some(c) => Some(c.apply(axis, loaded.model.includes, &model_path, false)?),
+        Some(c) => Some(c.apply(axis, &loaded.model, &model_path, false)?),
         None => None,
     };
     let arch_arg: Option<Arch> = args.problem.arch.map(Into::into);

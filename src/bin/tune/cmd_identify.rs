@@ -364,6 +364,12 @@ fn model_file(
     );
     s += &format!("name = {}\n", toml::Value::String(format!("{} (identified)", a.axis_name())));
     s += &format!("axis = \"{}\"\n", a.axis_name());
+    // A ULog is PX4's: its torque setpoint is PX4's normalised torque.
+    if let Some(n) = src.normalization {
+        s += &format!(
+            "# the input is {n}'s normalised torque: another autopilot's mixer scales it differently\nnormalization = \"{n}\"\n"
+        );
+    }
     if src.includes.is_empty() {
         s += "# includes: unknown for this log; if its output is the autopilot's filtered gyro and its input is stamped at the\n\
               # gyro sample, add includes = [\"gyro_filter\", \"sampling\"] so that tune --autopilot does not add them twice\n";

@@ -90,7 +90,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
         let m = load_model(p)?;
         if let Some(c) = &cfg {
             let scale = crate::emit::torque_scale(m.input).unwrap_or(1.0);
-            let ap = c.apply(Some(axis), m.includes, p, true)?;
+            let ap = c.apply(Some(axis), &m, p, true)?;
             ap.refuse_gain_overrides("read from --gains")?;
             applied.push((ap, scale, m.includes));
         }

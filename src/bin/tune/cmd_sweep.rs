@@ -155,7 +155,7 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
             if archs.contains(&Arch::Pi) {
                 return Err(bad_input("--autopilot: the autopilots run the cascade law; drop pi from --arch"));
             }
-            Some(c.apply(loaded.model.axis, loaded.model.includes, &a.model, false)?)
+            Some(c.apply(loaded.model.axis, &loaded.model, &a.model, false)?)
         }
         None => None,
     };

@@ -190,7 +190,7 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
             }
         }
         let mut applied = match &common.ap {
-            Some(c) => Some(c.apply(axis.or(loaded.model.axis), loaded.model.includes, &path, multi)?),
+            Some(c) => Some(c.apply(axis.or(loaded.model.axis), &loaded.model, &path, multi)?),
             None => None,
         };
         let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path, applied.as_ref())?;

@@ -17,6 +17,8 @@ pub struct Source {
     pub landed: Vec<(f64, bool)>,
     /// The logged injection signal (a CSV's `d` column): the sweep itself, the best instrument.
     pub injection: Option<Series>,
+    /// Whose normalised torque the input is, when the log says (a ULog: PX4's).
+    pub normalization: Option<&'static str>,
 }
 
 pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Option<Series>, Source)> {
@@ -110,7 +112,14 @@ pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, O
         s(&cols[1]),
         s(&cols[2]),
         r,
-        Source { signals, includes: Vec::new(), warnings: Vec::new(), landed: Vec::new(), injection },
+        Source {
+            signals,
+            includes: Vec::new(),
+            warnings: Vec::new(),
+            landed: Vec::new(),
+            injection,
+            normalization: None,
+        },
     ))
 }
 
@@ -150,5 +159,10 @@ pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Ser
             ));
         }
     }
-    Ok((l.u, l.y, l.r, Source { signals, includes, warnings, landed: l.landed, injection: None }))
+    Ok((
+        l.u,
+        l.y,
+        l.r,
+        Source { signals, includes, warnings, landed: l.landed, injection: None, normalization: Some("px4") },
+    ))
 }

@@ -225,7 +225,7 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
     }
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
     let mut applied = match &common.ap {
-        Some(c) => Some(c.apply(axis, lf.nominal.model.includes, &path, false)?),
+        Some(c) => Some(c.apply(axis, &lf.nominal.model, &path, false)?),
         None => None,
     };
     let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
