@@ -270,12 +270,14 @@ impl Model {
             None => None,
             Some("px4") => Some(crate::autopilot::Autopilot::Px4),
             Some("ardupilot") => Some(crate::autopilot::Autopilot::ArduPilot),
-            Some(other) => return Err(SpecError::new(
-                "normalization",
-                format!(
+            Some(other) => {
+                return Err(SpecError::new(
+                    "normalization",
+                    format!(
                     "unknown autopilot `{other}`: use \"px4\" or \"ardupilot\" (whose normalised torque the input is)"
                 ),
-            )),
+                ))
+            }
         };
         if normalization.is_some() && input != InputKind::Normalized {
             return Err(SpecError::new(

@@ -182,8 +182,9 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
             (i - 1, n)
         }
     };
-    if a.search.starts == 0 || !(1..=10).contains(&a.lp.pade) {
-        return Err(bad_input("--starts must be >= 1 and --pade in 1..=10"));
+    let max = attune::lti::pade::MAX_ORDER;
+    if a.search.starts == 0 || !(1..=max).contains(&a.lp.pade) {
+        return Err(bad_input(format!("--starts must be >= 1 and --pade in 1..={max}")));
     }
     // Checked here, not per case (every row once read `error` for a bad N).
     crate::setup::paper_law(Arch::Cascade, a.lp.deriv_filter)?;

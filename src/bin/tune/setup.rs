@@ -73,7 +73,10 @@ impl FrdInfo {
             "no coherence column: none dropped".to_string()
         };
         let binned = match self.binned_to {
-            Some(n) => format!(", averaged into {n} points along log frequency (over 200 per decade)"),
+            Some(n) => format!(
+                ", averaged into {n} points along log frequency (over {} per decade)",
+                attune::spec::frd::MAX_PER_DECADE
+            ),
             None => String::new(),
         };
         format!(
@@ -142,8 +145,9 @@ pub fn build_problem(
     model_path: &Path,
     ap: Option<&crate::autopilot::Applied>,
 ) -> Result<Problem> {
-    if !(1..=10).contains(&args.lp.pade) {
-        return Err(bad_input(format!("--pade: order {} is outside 1..=10", args.lp.pade)));
+    let max = attune::lti::pade::MAX_ORDER;
+    if !(1..=max).contains(&args.lp.pade) {
+        return Err(bad_input(format!("--pade: order {} is outside 1..={max}", args.lp.pade)));
     }
     let raw = plant;
     let (law, plant) = match ap {

@@ -157,7 +157,10 @@ impl Problem {
     /// Prepares the problem (realisations, frequency grid, plant response on the grid).
     pub fn new(plant: AxisPlant, law: ControlLaw, ws: Weight, wr: Weight, pade: usize) -> Result<Problem> {
         if !(1..=crate::lti::pade::MAX_ORDER).contains(&pade) {
-            return Err(Error::InvalidArgument(format!("Padé order {pade} must be in 1..=10")));
+            return Err(Error::InvalidArgument(format!(
+                "Padé order {pade} must be in 1..={}",
+                crate::lti::pade::MAX_ORDER
+            )));
         }
         if law.uses_rate_derivative() && !plant.rate_is_strictly_proper() {
             return Err(Error::Improper(
