@@ -108,7 +108,7 @@ pub fn run(c: Config) -> Result<Exit> {
     let t0 = Instant::now();
     let (u, y, r, mut src) =
         if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
-    let truncated = src.warnings.iter().find(|w| w.contains("does not end cleanly")).cloned();
+    let truncated = src.truncated.clone();
     // A logged injection is the instrument: it is the sweep itself.
     let mut opts = opts;
     let instrument = match src.injection.take() {

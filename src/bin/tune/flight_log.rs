@@ -19,6 +19,8 @@ pub struct Source {
     pub injection: Option<Series>,
     /// Whose normalised torque the input is, when the log says (a ULog: PX4's).
     pub normalization: Option<&'static str>,
+    /// The log ends before its last message is complete: the warning that says so.
+    pub truncated: Option<String>,
 }
 
 pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, Option<Series>, Source)> {
@@ -119,6 +121,7 @@ pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, O
             landed: Vec::new(),
             injection,
             normalization: None,
+            truncated: None,
         },
     ))
 }
@@ -126,11 +129,14 @@ pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, O
 pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
     let l = crate::ulog::read(path, axis).map_err(bad_input)?;
     let mut warnings = Vec::new();
+    let mut truncated = None;
     if l.dropout_ms > 0 {
         warnings.push(format!("the log has dropouts: {} ms of data lost", l.dropout_ms));
     }
     if let Some(why) = &l.incomplete {
-        warnings.push(format!("the log does not end cleanly ({why}): its valid part is used"));
+        let w = format!("the log does not end cleanly ({why}): its valid part is used");
+        truncated = Some(w.clone());
+        warnings.push(w);
     }
     let mut includes = Vec::new();
     let mut signals = Vec::new();
@@ -163,6 +169,14 @@ pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Ser
         l.u,
         l.y,
         l.r,
-        Source { signals, includes, warnings, landed: l.landed, injection: None, normalization: Some("px4") },
+        Source {
+            signals,
+            includes,
+            warnings,
+            landed: l.landed,
+            injection: None,
+            normalization: Some("px4"),
+            truncated,
+        },
     ))
 }
