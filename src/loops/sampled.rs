@@ -375,20 +375,22 @@ impl Sampling {
         let (_, g_early) = zoh(&cont.a, &cont.b, frac * h);
         let gamma1 = e_late * g_early;
         let mut worst: Option<SampledFigures> = None;
+        // One stepper, its latency set per case.
+        let mut st = Stepper {
+            h,
+            cont,
+            phi,
+            gamma0,
+            gamma1,
+            whole,
+            law: self.law,
+            gains: *gains,
+            every: self.attitude_every,
+            latency: self.latency.0,
+            ff: self.rate_ff,
+        };
         for latency in self.latency.0..=self.latency.1 {
-            let st = Stepper {
-                h,
-                cont: Continuous { a: cont.a.clone(), b: cont.b.clone(), c: cont.c.clone(), d: cont.d.clone() },
-                phi: phi.clone(),
-                gamma0: gamma0.clone(),
-                gamma1: gamma1.clone(),
-                whole,
-                law: self.law,
-                gains: *gains,
-                every: self.attitude_every,
-                latency,
-                ff: self.rate_ff,
-            };
+            st.latency = latency;
             let f = figures(&st, ws, wr, tau)?;
             worst = Some(match worst {
                 None => f,
@@ -496,35 +498,19 @@ fn figures(st: &Stepper, ws: &Weight, wr: &Weight, tau: f64) -> Result<SampledFi
     let n = 800;
     let grid: Vec<f64> = (0..=n).map(|i| lo * (top_w / lo).powf(i as f64 / n as f64)).collect();
     let vals: Vec<[f64; 2]> = grid.iter().map(|&w| lifted.gains(w, ws, wr)).collect();
-    let mut g = |x: f64, ch: usize| lifted.gains(x.exp(), ws, wr)[ch];
+    // The grid's step in ln ω: the width each local maximum is refined from.
+    let width = (top_w / lo).ln() / n as f64;
     let mut best = [(0.0f64, None), (0.0f64, None)];
     for ch in 0..2 {
-        // Refine the three largest local maxima by golden section in log ω.
+        // Refine the three largest local maxima (below π/T: beyond it the response repeats).
         let mut peaks: Vec<usize> = (0..=n)
             .filter(|&i| (i == 0 || vals[i][ch] >= vals[i - 1][ch]) && (i == n || vals[i][ch] >= vals[i + 1][ch]))
             .collect();
         peaks.sort_by(|&i, &j| vals[j][ch].total_cmp(&vals[i][ch]));
         for &i in peaks.iter().take(3) {
-            let (mut l, mut r) = (grid[i.saturating_sub(1)].ln(), grid[(i + 1).min(n)].ln());
-            let phi = 0.5 * (5f64.sqrt() - 1.0);
-            let (mut x1, mut x2) = (r - phi * (r - l), l + phi * (r - l));
-            let (mut f1, mut f2) = (g(x1, ch), g(x2, ch));
-            for _ in 0..40 {
-                if f1 > f2 {
-                    r = x2;
-                    x2 = x1;
-                    f2 = f1;
-                    x1 = r - phi * (r - l);
-                    f1 = g(x1, ch);
-                } else {
-                    l = x1;
-                    x1 = x2;
-                    f1 = f2;
-                    x2 = l + phi * (r - l);
-                    f2 = g(x2, ch);
-                }
-            }
-            for (v, w) in [(vals[i][ch], grid[i]), (f1, x1.exp()), (f2, x2.exp())] {
+            let f = |w: f64| if w <= top_w { lifted.gains(w, ws, wr)[ch] } else { 0.0 };
+            let (w, v, _) = crate::norm::refine_peak_tol(f, grid[i], width, 1e-6);
+            for (v, w) in [(vals[i][ch], grid[i]), (v, w)] {
                 if v > best[ch].0 {
                     best[ch] = (v, Some(w));
                 }

@@ -341,23 +341,27 @@ fn px4_two_rate_figures_agree_with_a_time_domain_simulation() {
     }
 }
 
+/// The default search within the profile's documented gain ranges, as `tune --autopilot` runs it.
+fn within_ranges(p: &Profile) -> attune::tuning::TuneOptions {
+    let def = attune::tuning::TuneOptions::default();
+    let ranges = p.gain_ranges(1.0);
+    let bounds = std::array::from_fn(|i| (ranges[i].0.max(def.bounds[i].0), ranges[i].1.unwrap_or(def.bounds[i].1)));
+    attune::tuning::TuneOptions { bounds, ..def }
+}
+
 /// A design that meets J_R <= 1 on the continuous model of ArduPilot's loop (the hold as half a
 /// sample) but not as AC_PID samples it: the tuner used to export it; now `analyze --emit`
 /// refuses it (exit 3, nothing written), and `tune` tunes past it.
 #[test]
 fn a_design_feasible_only_on_the_continuous_model_is_not_exported() {
-    use attune::tuning::{tune::tune_exact_delay, Problem, TuneOptions};
+    use attune::tuning::{tune::tune_exact_delay, Problem};
     let plant = plant("data/pitch.toml");
     let p = Profile::new(ProfileSpec::parse("ardupilot@4.5").unwrap(), Axis::Pitch);
     let lm = p.loop_model(Included::default()).unwrap();
     let req = attune::spec::Requirement::builtin("hbw").unwrap();
     let problem =
         Problem::new(plant.with_extra_delay(lm.extra_delay).unwrap(), lm.law().unwrap(), req.ws, req.wr, 3).unwrap();
-    let def = TuneOptions::default();
-    let ranges = p.gain_ranges(1.0);
-    let bounds = std::array::from_fn(|i| (ranges[i].0.max(def.bounds[i].0), ranges[i].1.unwrap_or(def.bounds[i].1)));
-    let opts = TuneOptions { bounds, ..def };
-    let (_, res) = tune_exact_delay(&problem, &opts).unwrap();
+    let (_, res) = tune_exact_delay(&problem, &within_ranges(&p)).unwrap();
     let g = res.analysis.gains.values;
     assert!(res.analysis.jr <= 1.0 + 1e-6, "{}", res.analysis.jr);
     let f = lm.sampling.evaluate(&plant, &g, &req.ws, &req.wr).unwrap();
@@ -404,7 +408,7 @@ fn regression_px4_1_15_yaw_gains_fail_in_1_16_as_sampled() {
 #[test]
 #[ignore]
 fn print_the_before_after_table() {
-    use attune::tuning::{tune::tune_exact_delay, Problem, SampledCheck, TuneOptions};
+    use attune::tuning::{tune::tune_exact_delay, Problem, SampledCheck};
     let specs =
         ["px4@1.13", "px4@1.14", "px4@1.15", "px4@1.16", "px4@1.17", "ardupilot@4.4", "ardupilot@4.5", "ardupilot@4.6"];
     println!("| profile | axis | req | before: J_S / J_R | as sampled | after: J_S / J_R | as sampled | W_R × |");
@@ -418,11 +422,7 @@ fn print_the_before_after_table() {
                 let p = Profile::new(ProfileSpec::parse(spec).unwrap(), axis);
                 let lm = p.loop_model(Included::default()).unwrap();
                 let r = attune::spec::Requirement::builtin(req).unwrap();
-                let def = TuneOptions::default();
-                let ranges = p.gain_ranges(1.0);
-                let bounds =
-                    std::array::from_fn(|i| (ranges[i].0.max(def.bounds[i].0), ranges[i].1.unwrap_or(def.bounds[i].1)));
-                let opts = TuneOptions { bounds, ..def };
+                let opts = within_ranges(&p);
                 let base =
                     Problem::new(plant.with_extra_delay(lm.extra_delay).unwrap(), lm.law().unwrap(), r.ws, r.wr, 3)
                         .unwrap();
