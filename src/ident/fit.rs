@@ -11,8 +11,8 @@
 //! minimum-phase zeros: a right-half-plane zero near 100 rad/s with 3 ms of delay mimics a
 //! plant with 12 ms). `G = K Π zeros / Π poles · e^{−sτ}`, parameters in logarithms, `τ ≥ 0`.
 //!
-//! The minimisation is Levenberg–Marquardt with a forward-difference Jacobian, from several
-//! starts per order. Written here rather than taken from the `levenberg-marquardt` crate, which
+//! The minimisation is Levenberg–Marquardt with an analytic Jacobian (each factor's logarithmic
+//! derivative), from several starts per order. Written here rather than taken from the `levenberg-marquardt` crate, which
 //! pins its own nalgebra version (a second copy in the build for a 60-line loop). The delay
 //! starts from the phase slope left after the start's poles and zeros, then is fitted jointly.
 //! Orders `np/nz` from 2/0 to 5/2 are compared by a Bayesian information criterion on the cost,
@@ -73,6 +73,11 @@ struct Data {
 
 const PHASE_WEIGHT: f64 = 0.01745;
 
+/// Levenberg–Marquardt iterations for a start that is being compared with the others, and for
+/// the ones refined to convergence.
+const PROBE_ITERS: usize = 25;
+const MAX_ITERS: usize = 200;
+
 /// The cost below which a better fit is not believed (see [`fit`]).
 pub const J_FLOOR: f64 = 0.5;
 
@@ -95,34 +100,47 @@ fn section_poly(p: &[f64], n: usize) -> Vec<f64> {
 /// `ln p`); `sign` is the sign of `K`.
 fn eval(p: &[f64], o: Order, sign: f64, w: f64) -> C64 {
     let ex: Vec<f64> = p.iter().map(|v| v.exp()).collect();
-    eval_exp(&ex, p[1], o, sign, w)
+    eval_exp(&ex, p[1], o, sign, w, None)
 }
 
 /// [`eval`] with the parameters' exponentials computed once (`ex[k] = e^{p[k]}`) and the delay
 /// `tau = p[1]`: the fit evaluates every point for each parameter vector, and the exponentials
-/// were most of its time.
-fn eval_exp(ex: &[f64], tau: f64, o: Order, sign: f64, w: f64) -> C64 {
+/// were most of its time. With `dlog`, also `∂ ln G/∂p_k` for the root parameters (each factor
+/// `f` contributes `±(∂f/∂p)/f`) and `∂ ln G/∂ ln K = 1`.
+fn eval_exp(ex: &[f64], tau: f64, o: Order, sign: f64, w: f64, mut dlog: Option<&mut [C64]>) -> C64 {
     let s = C64::new(0.0, w);
     let mut h = C64::new(sign * ex[0], 0.0);
     if tau > 0.0 {
         h *= C64::from_polar(1.0, -w * tau);
     }
+    if let Some(dl) = dlog.as_deref_mut() {
+        dl[0] = C64::new(1.0, 0.0);
+    }
     let mut k = 2;
-    let mut roots = |n: usize, k: &mut usize, inv: bool| {
-        for _ in 0..n / 2 {
-            let (wn, z) = (ex[*k], ex[*k + 1]);
-            let f = s * s / (wn * wn) + s * (2.0 * z / wn) + 1.0;
+    for (count, inv) in [(o.poles, true), (o.zeros, false)] {
+        let sg = if inv { -1.0 } else { 1.0 };
+        for _ in 0..count / 2 {
+            let (wn, z) = (ex[k], ex[k + 1]);
+            let q = s / wn;
+            let f = q * q + q * (2.0 * z) + 1.0;
             h = if inv { h / f } else { h * f };
-            *k += 2;
+            if let Some(dl) = dlog.as_deref_mut() {
+                // ∂f/∂ln ω = −2q² − 2ζq, ∂f/∂ln ζ = 2ζq.
+                dl[k] = (q * q * -2.0 - q * (2.0 * z)) / f * sg;
+                dl[k + 1] = q * (2.0 * z) / f * sg;
+            }
+            k += 2;
         }
-        if n % 2 == 1 {
-            let f = s / ex[*k] + 1.0;
+        if count % 2 == 1 {
+            let q = s / ex[k];
+            let f = q + 1.0;
             h = if inv { h / f } else { h * f };
-            *k += 1;
+            if let Some(dl) = dlog.as_deref_mut() {
+                dl[k] = -q / f * sg;
+            }
+            k += 1;
         }
-    };
-    roots(o.poles, &mut k, true);
-    roots(o.zeros, &mut k, false);
+    }
     h
 }
 
@@ -132,24 +150,69 @@ fn residuals(p: &[f64], o: Order, sign: f64, d: &Data) -> DVector<f64> {
     let ex: Vec<f64> = p.iter().map(|v| v.exp()).collect();
     let tau = p[1].max(0.0);
     for i in 0..n {
-        // The delay is a phase only: subtracted from the rational part's, not multiplied in.
-        let g = eval_exp(&ex, 0.0, o, sign, d.w[i]);
-        let mdb = 10.0 * g.norm_sqr().log10();
-        let mut dph = g.arg().to_degrees() - (d.w[i] * tau).to_degrees() - d.ph_deg[i];
-        dph = (dph + 180.0).rem_euclid(360.0) - 180.0;
-        let sw = d.wt[i].sqrt();
-        r[2 * i] = sw * (mdb - d.mag_db[i]);
-        r[2 * i + 1] = sw * PHASE_WEIGHT.sqrt() * dph;
+        let g = eval_exp(&ex, 0.0, o, sign, d.w[i], None);
+        let (m, ph) = residual_pair(g, d.w[i], tau, d, i);
+        r[2 * i] = m;
+        r[2 * i + 1] = ph;
     }
     r
+}
+
+/// Point `i`'s weighted magnitude (dB) and phase (degrees) residuals for the rational part `g`.
+/// The delay is a phase only: subtracted from the rational part's, not multiplied in.
+fn residual_pair(g: C64, w: f64, tau: f64, d: &Data, i: usize) -> (f64, f64) {
+    let mdb = 10.0 * g.norm_sqr().log10();
+    let mut dph = g.arg().to_degrees() - (w * tau).to_degrees() - d.ph_deg[i];
+    dph = (dph + 180.0).rem_euclid(360.0) - 180.0;
+    let sw = d.wt[i].sqrt();
+    (sw * (mdb - d.mag_db[i]), sw * PHASE_WEIGHT.sqrt() * dph)
+}
+
+/// The residuals and their Jacobian in one pass. Every factor `f` of `G` contributes
+/// `±(∂f/∂p)/f` to `∂ ln G/∂p`, whose real part (times 20/ln 10) is the magnitude's derivative in
+/// dB and whose imaginary part (in degrees) the phase's; the delay's column is `−ω` in the phase
+/// only. Analytic, so one evaluation per iteration instead of one per parameter (a
+/// forward-difference Jacobian was 90 % of `tune identify`'s time).
+fn residuals_jac(p: &[f64], o: Order, sign: f64, d: &Data, free_tau: bool) -> (DVector<f64>, DMatrix<f64>) {
+    let n = d.w.len();
+    let k = p.len();
+    let mut r = DVector::zeros(2 * n);
+    let mut jac = DMatrix::zeros(2 * n, k);
+    let ex: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+    let tau = p[1].max(0.0);
+    let db = 20.0 / std::f64::consts::LN_10;
+    let deg = 180.0 / std::f64::consts::PI;
+    let pw = PHASE_WEIGHT.sqrt();
+    let mut dlog = vec![C64::new(0.0, 0.0); k];
+    for i in 0..n {
+        let w = d.w[i];
+        let h = eval_exp(&ex, 0.0, o, sign, w, Some(&mut dlog));
+        let (ri, pi) = residual_pair(h, w, tau, d, i);
+        r[2 * i] = ri;
+        r[2 * i + 1] = pi;
+        let sw = d.wt[i].sqrt();
+        for (c, dl) in dlog.iter().enumerate() {
+            if c == 1 {
+                continue;
+            }
+            jac[(2 * i, c)] = sw * db * dl.re;
+            jac[(2 * i + 1, c)] = sw * pw * deg * dl.im;
+        }
+        if free_tau {
+            jac[(2 * i + 1, 1)] = -sw * pw * deg * w;
+        }
+    }
+    (r, jac)
 }
 
 fn cost_of(r: &DVector<f64>, n: usize) -> f64 {
     20.0 / n as f64 * r.norm_squared()
 }
 
-/// Levenberg–Marquardt from `p0` (with `τ = p[1]` held when `free_tau` is false).
-fn minimise(mut p: Vec<f64>, o: Order, sign: f64, d: &Data, free_tau: bool) -> (Vec<f64>, f64) {
+/// Levenberg–Marquardt from `p0` (with `τ = p[1]` held when `free_tau` is false), for at most
+/// `iters` iterations; also says whether it converged (a step that gains under 1e-10 relative,
+/// or no step that gains at all).
+fn minimise(mut p: Vec<f64>, o: Order, sign: f64, d: &Data, free_tau: bool, iters: usize) -> (Vec<f64>, f64, bool) {
     let n = d.w.len();
     let k = p.len();
     let mut r = residuals(&p, o, sign, d);
@@ -162,18 +225,8 @@ fn minimise(mut p: Vec<f64>, o: Order, sign: f64, d: &Data, free_tau: bool) -> (
             *v = v.clamp(-9.0, 9.0);
         }
     };
-    for _ in 0..200 {
-        let mut jac = DMatrix::zeros(2 * n, k);
-        for j in 0..k {
-            if j == 1 && !free_tau {
-                continue;
-            }
-            let h = if j == 1 { 1e-6 } else { 1e-6 * (1.0 + p[j].abs()) };
-            let mut q = p.clone();
-            q[j] += h;
-            let rq = residuals(&q, o, sign, d);
-            jac.set_column(j, &((rq - &r) / h));
-        }
+    for _ in 0..iters {
+        let (_, jac) = residuals_jac(&p, o, sign, d, free_tau);
         let jt = jac.transpose();
         let a = &jt * &jac;
         let g = &jt * &r;
@@ -199,17 +252,17 @@ fn minimise(mut p: Vec<f64>, o: Order, sign: f64, d: &Data, free_tau: bool) -> (
                 lambda = (lambda / 3.0).max(1e-9);
                 improved = true;
                 if rel < 1e-10 {
-                    return (p, cost_of(&r, n));
+                    return (p, cost_of(&r, n), true);
                 }
                 break;
             }
             lambda *= 10.0;
         }
         if !improved {
-            break;
+            return (p, cost_of(&r, n), true);
         }
     }
-    (p, cost_of(&r, n))
+    (p, cost_of(&r, n), false)
 }
 
 /// Starting parameters: roots spread over the band (scaled by `spread`), `K` from the band's
@@ -430,13 +483,32 @@ fn fit_order(o: Order, d: &Data, g_sel: &[C64], n: usize, delay: DelaySpec) -> R
                 starts.push((p0, sign));
             }
         }
-        let mut best: Option<(Vec<f64>, f64, f64)> = None;
-        for (p0, sign) in starts {
-            let (p, j) = minimise(p0, o, sign, d, matches!(delay, DelaySpec::Auto));
-            if j.is_finite() && best.as_ref().is_none_or(|b| j < b.1) {
-                best = Some((p, j, sign));
+        // Every start for a few iterations, then the two most promising to convergence: most
+        // starts creep for the whole iteration budget toward a worse minimum (the pruning
+        // halved the fit's time and chose the same models on the shared flights).
+        let free = matches!(delay, DelaySpec::Auto);
+        let mut runs: Vec<(Vec<f64>, f64, f64, bool)> = starts
+            .into_iter()
+            .map(|(p0, sign)| {
+                let (p, j, done) = minimise(p0, o, sign, d, free, PROBE_ITERS);
+                (p, if j.is_finite() { j } else { f64::INFINITY }, sign, done)
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].1.is_finite()).collect();
+        order.sort_by(|&a, &b| runs[a].1.total_cmp(&runs[b].1));
+        for &i in order.iter().take(2) {
+            if !runs[i].3 {
+                let (p, j, _) = minimise(runs[i].0.clone(), o, runs[i].2, d, free, MAX_ITERS);
+                runs[i].0 = p;
+                runs[i].1 = j;
             }
         }
+        let best = order
+            .iter()
+            .map(|&i| &runs[i])
+            .filter(|r| r.1.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|r| (r.0.clone(), r.1, r.2));
         let (p, _, sign) = best.ok_or_else(|| Error::InvalidArgument("the fit did not converge".into()))?;
         // One robust re-weighting: a point whose residual is over three times the median's
         // (a bin spoiled by a dropout or a leakage spike) counts a tenth, and the fit is redone
@@ -453,7 +525,7 @@ fn fit_order(o: Order, d: &Data, g_sel: &[C64], n: usize, delay: DelaySpec) -> R
                 ph_deg: d.ph_deg.clone(),
                 wt: d.wt.iter().zip(&per).map(|(&w, &v)| if v > 9.0 * med { 0.1 * w } else { w }).collect(),
             };
-            let (p2, j2) = minimise(p, o, sign, &d2, matches!(delay, DelaySpec::Auto));
+            let (p2, j2, _) = minimise(p, o, sign, &d2, matches!(delay, DelaySpec::Auto), MAX_ITERS);
             (p2, j2, Some(d2))
         } else {
             let j = cost_of(&r, n);
@@ -486,6 +558,35 @@ mod tests {
                 contrast: 1.0,
             })
             .collect()
+    }
+
+    #[test]
+    fn the_analytic_jacobian_is_the_residuals_derivative() {
+        let g = TransferFunction::new(vec![9216.69, 23244.8], vec![1.0, 20.8856, 110.458, 860.449]).unwrap();
+        let pts = points(&g);
+        let d = Data {
+            w: pts.iter().map(|p| p.omega).collect(),
+            mag_db: pts.iter().map(|p| 20.0 * p.g.norm().log10()).collect(),
+            ph_deg: crate::lti::frd::unwrapped_phase(pts.iter().map(|p| &p.g)).iter().map(|p| p.to_degrees()).collect(),
+            wt: vec![0.8; pts.len()],
+        };
+        // 3 poles (a pair and a real one), 2 zeros (a pair), all away from the data.
+        let o = Order { poles: 3, zeros: 2 };
+        let p = vec![2.0, 0.004, 3.2, (0.4f64).ln(), 2.5, 4.0, (0.9f64).ln()];
+        let (r, jac) = residuals_jac(&p, o, 1.0, &d, true);
+        assert_eq!(r, residuals(&p, o, 1.0, &d));
+        for c in 0..p.len() {
+            let h = 1e-6;
+            let (mut a, mut b) = (p.clone(), p.clone());
+            a[c] += h;
+            b[c] -= h;
+            let fd = (residuals(&a, o, 1.0, &d) - residuals(&b, o, 1.0, &d)) / (2.0 * h);
+            let e = (&fd - jac.column(c)).amax() / fd.amax().max(1.0);
+            assert!(e < 1e-6, "column {c}: {e}");
+        }
+        // A held delay has no column.
+        let (_, held) = residuals_jac(&p, o, 1.0, &d, false);
+        assert_eq!(held.column(1).amax(), 0.0);
     }
 
     #[test]
