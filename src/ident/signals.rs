@@ -33,8 +33,10 @@ impl Series {
         if d.is_empty() {
             return None;
         }
-        d.sort_by(f64::total_cmp);
-        Some(d[d.len() / 2])
+        // The middle order statistic by selection (linear time; it is the sorted vector's
+        // element, so the same bits).
+        let k = d.len() / 2;
+        Some(*d.select_nth_unstable_by(k, f64::total_cmp).1)
     }
 
     /// Sorted by time, with duplicate times (after sorting) and non-finite samples dropped;
@@ -310,8 +312,12 @@ pub(crate) fn band_limited(x: &[f64], dt: f64, band: (f64, f64)) -> Vec<f64> {
     if n < 4 {
         return x.to_vec();
     }
+    // Zero-padded to a length of small prime factors: the taper has brought both ends to 0, so
+    // the padding adds no edge, and a record of, say, 99 995 samples (5 · 7 · 2857) would
+    // otherwise take Bluestein's algorithm, several times slower.
+    let m = smooth_len(n);
     let mut planner = realfft::RealFftPlanner::<f64>::new();
-    let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+    let (fwd, inv) = (planner.plan_fft_forward(m), planner.plan_fft_inverse(m));
     let nf = n as f64;
     let tm = (nf - 1.0) / 2.0;
     let xm = x.iter().sum::<f64>() / nf;
@@ -337,9 +343,10 @@ pub(crate) fn band_limited(x: &[f64], dt: f64, band: (f64, f64)) -> Vec<f64> {
             (v - xm - b * (kk - tm)) * w
         })
         .collect();
+    buf.resize(m, 0.0);
     let mut spec = fwd.make_output_vec();
     fwd.process(&mut buf, &mut spec).expect("lengths from the plan");
-    let dw = 2.0 * std::f64::consts::PI / (n as f64 * dt);
+    let dw = 2.0 * std::f64::consts::PI / (m as f64 * dt);
     for (k, c) in spec.iter_mut().enumerate() {
         let w = k as f64 * dw;
         if w < band.0 || w > band.1 {
@@ -348,11 +355,62 @@ pub(crate) fn band_limited(x: &[f64], dt: f64, band: (f64, f64)) -> Vec<f64> {
     }
     let mut out = inv.make_output_vec();
     inv.process(&mut spec, &mut out).expect("lengths from the plan");
-    out.iter().map(|v| v / n as f64).collect()
+    out.truncate(n);
+    out.iter().map(|v| v / m as f64).collect()
+}
+
+/// The smallest even length `≥ n` whose only prime factors are 2, 3 and 5.
+fn smooth_len(n: usize) -> usize {
+    let mut best = n.next_power_of_two().max(2);
+    let mut p5 = 1usize;
+    while p5 < best {
+        let mut p35 = p5;
+        while p35 < best {
+            // The least power of two that lifts p35 to at least n (and makes it even).
+            let mut m = p35 * 2;
+            while m < n {
+                m *= 2;
+            }
+            best = best.min(m);
+            p35 *= 3;
+        }
+        p5 *= 5;
+    }
+    best
 }
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn padded_lengths_are_even_5_smooth_and_least() {
+        let smooth = |mut m: usize| {
+            for p in [2, 3, 5] {
+                while m.is_multiple_of(p) {
+                    m /= p;
+                }
+            }
+            m == 1
+        };
+        for n in [2usize, 3, 7, 97, 1000, 99_995, 120_001] {
+            let m = super::smooth_len(n);
+            assert!(m >= n && m.is_multiple_of(2) && smooth(m), "{n} -> {m}");
+            assert!((n..m).all(|k| !k.is_multiple_of(2) || !smooth(k)), "{n} -> {m} is not the least");
+        }
+    }
+
+    #[test]
+    fn band_limiting_keeps_the_band_and_removes_the_rest() {
+        // 99 995 samples (a Bluestein length unpadded): 20 rad/s kept, 2 and 200 rad/s removed.
+        let dt = 1e-3;
+        let n = 99_995;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let x: Vec<f64> = t.iter().map(|&t| (20.0 * t).sin() + (2.0 * t).sin() + (200.0 * t).sin()).collect();
+        let y = super::band_limited(&x, dt, (10.0, 60.0));
+        assert_eq!(y.len(), n);
+        let err = (n / 5..4 * n / 5).map(|k| (y[k] - (20.0 * t[k]).sin()).abs()).fold(0.0, f64::max);
+        assert!(err < 2e-2, "{err}");
+    }
+
     #[test]
     fn despiking_removes_glitches_and_leaves_signals_alone() {
         let t: Vec<f64> = (0..2000).map(|k| k as f64 * 1e-3).collect();
