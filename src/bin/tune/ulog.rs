@@ -43,6 +43,15 @@ struct Want {
     stamped: Option<bool>,
 }
 
+/// One wanted field of a subscription: which [`Want`] it fills and its parsers.
+struct Fields {
+    want: usize,
+    ts: px4_ulog::stream_parser::model::FieldParser<u64>,
+    stamped: bool,
+    value: px4_ulog::stream_parser::model::FieldParser<f32>,
+    published: Option<px4_ulog::stream_parser::model::FieldParser<u64>>,
+}
+
 /// Reads `path` for axis `axis` (0, 1, 2); an error names what is missing.
 pub fn read(path: &Path, axis: usize) -> Result<LogSignals, String> {
     let rate_field = ["roll", "pitch", "yaw"][axis].to_string();
@@ -57,6 +66,7 @@ pub fn read(path: &Path, axis: usize) -> Result<LogSignals, String> {
     let mut dropout_ms = 0u64;
     let mut params = HashMap::new();
     let mut field_error: Option<String> = None;
+    let mut parsers: Vec<Option<Vec<Fields>>> = Vec::new();
     let p = path.to_str().ok_or_else(|| format!("{}: the path is not UTF-8", path.display()))?;
     // px4-ulog panics on some corrupt files (a slice index past the end) and prints whole
     // buffers in its errors: the parse runs under catch_unwind with the panic message kept from
@@ -79,28 +89,44 @@ pub fn read(path: &Path, axis: usize) -> Result<LogSignals, String> {
                         }
                         return SimpleCallbackResult::KeepReading;
                     }
-                    for w in wants.iter_mut().filter(|w| w.topic == name) {
-                        let ts = f.get_field_parser::<u64>("timestamp_sample");
-                        let stamped = ts.is_ok();
-                        let t = match ts.or_else(|_| f.get_field_parser::<u64>("timestamp")) {
-                            Ok(p) => p.parse(d.data),
-                            Err(_) => continue,
-                        };
-                        let v = match f.get_field_parser::<f32>(&w.field) {
-                            Ok(p) => p.parse(d.data) as f64,
-                            Err(e) => {
-                                field_error.get_or_insert(format!("{name} has no float field {} ({e:?})", w.field));
+                    // The field parsers of a subscription, found by name once (a hash lookup per
+                    // field and message was a tenth of reading a log).
+                    let id = usize::from(d.msg_id);
+                    if parsers.len() <= id {
+                        parsers.resize_with(id + 1, || None);
+                    }
+                    let entries = parsers[id].get_or_insert_with(|| {
+                        let mut v = Vec::new();
+                        for (k, w) in wants.iter().enumerate().filter(|(_, w)| w.topic == name) {
+                            let ts = f.get_field_parser::<u64>("timestamp_sample");
+                            let stamped = ts.is_ok();
+                            let Ok(ts) = ts.or_else(|_| f.get_field_parser::<u64>("timestamp")) else {
                                 continue;
+                            };
+                            match f.get_field_parser::<f32>(&w.field) {
+                                Ok(value) => v.push(Fields {
+                                    want: k,
+                                    ts,
+                                    stamped,
+                                    value,
+                                    published: f.get_field_parser::<u64>("timestamp").ok(),
+                                }),
+                                Err(e) => {
+                                    field_error.get_or_insert(format!("{name} has no float field {} ({e:?})", w.field));
+                                }
                             }
-                        };
-                        w.stamped = Some(stamped);
+                        }
+                        v
+                    });
+                    for e in entries.iter() {
+                        let w = &mut wants[e.want];
+                        w.stamped = Some(e.stamped);
                         // A zero timestamp_sample (not filled in) falls back to the publication time.
-                        let t = if t == 0 {
-                            f.get_field_parser::<u64>("timestamp").map(|p| p.parse(d.data)).unwrap_or(0)
-                        } else {
-                            t
+                        let t = match e.ts.parse(d.data) {
+                            0 => e.published.as_ref().map(|p| p.parse(d.data)).unwrap_or(0),
+                            t => t,
                         };
-                        w.data.push((t, v));
+                        w.data.push((t, e.value.parse(d.data) as f64));
                     }
                 }
                 Message::DropoutMessage(o) => dropout_ms += o.duration_ms as u64,
