@@ -16,6 +16,9 @@
 //!
 //! Each point is gated in time to the windows that the excitation dominates
 //! ([`SpectraOptions::gate`]), so a chirp's estimate at ω comes from when the chirp was near ω.
+//! Around a swept, sharp peak (a lightly damped mode, narrower than a few cells) the grid is
+//! [`PEAK_REFINE`] times as dense, so that a fit sees the mode's shape rather than two cell
+//! averages that lower it.
 
 use super::signals::Signals;
 use crate::error::{Error, Result};
@@ -219,12 +222,8 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions, method: Method) 
     }
     let m = ((hi / lo).log10() * opts.per_decade as f64).floor() as usize + 1;
     let ii = if instrumental { 2 } else { 0 };
-    let mut out = Vec::new();
-    let mut cell_power: Vec<f64> = Vec::new();
-    let mut sorted: Vec<f64> = Vec::new();
-    for i in 0..m {
-        let w = lo * ratio.powi(i as i32);
-        let (wa, wb) = (w / ratio.sqrt(), w * ratio.sqrt());
+    // One output point at ω from the bins in [wa, wb] (see the module's doc).
+    let point = |w: f64, wa: f64, wb: f64, cell_power: &mut Vec<f64>, sorted: &mut Vec<f64>| -> Option<FrdPoint> {
         // Per window length that resolves ω: (estimate, coherence, random error, weight,
         // excitation, reference ratio, the gate's contrast).
         let mut cands: Vec<(C64, f64, f64, f64, f64, f64)> = Vec::new();
@@ -327,23 +326,77 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions, method: Method) 
                 best = Some((eps, coh, exc, ratio));
             }
         }
-        if let Some((eps, coh, exc, ratio)) = best {
-            out.push(FrdPoint {
-                omega: w,
-                g: num / den,
-                coherence: coh,
-                random_error: eps,
-                excitation: exc,
-                reference_ratio: ratio,
-                contrast,
-            });
+        let (eps, coh, exc, ratio) = best?;
+        Some(FrdPoint {
+            omega: w,
+            g: num / den,
+            coherence: coh,
+            random_error: eps,
+            excitation: exc,
+            reference_ratio: ratio,
+            contrast,
+        })
+    };
+    let mut out = Vec::new();
+    let mut cell_power: Vec<f64> = Vec::new();
+    let mut sorted: Vec<f64> = Vec::new();
+    for i in 0..m {
+        let w = lo * ratio.powi(i as i32);
+        let (wa, wb) = (w / ratio.sqrt(), w * ratio.sqrt());
+        if let Some(p) = point(w, wa, wb, &mut cell_power, &mut sorted) {
+            out.push(p);
         }
+    }
+    // A lightly damped mode is narrower than a few cells, and a cell's average lowers its peak
+    // (by 1 dB for ζ = 0.05 at 40 points per decade). Around each sharp local maximum of |G|
+    // that a sweep visited the grid is refined: the points within two cells are replaced by
+    // points PEAK_REFINE times as dense, each from its own narrower cell. Only for a sweep,
+    // which puts power in every bin it passes: a multisine's lines are sparser than the
+    // narrower cells, and a cell between lines is noise with a coherence near 1.
+    let db = |p: &FrdPoint| 20.0 * p.g.norm().log10();
+    // Monotone flanks that rise SHARP_PEAK_DB over two cells, and by four random errors (a
+    // bump of noise does neither).
+    let peaks: Vec<f64> = (2..out.len().saturating_sub(2))
+        .filter(|&i| {
+            let d: Vec<f64> = out[i - 2..=i + 2].iter().map(db).collect();
+            let noise =
+                4.0 * 20.0 * (1.0 + out[i - 2..=i + 2].iter().map(|p| p.random_error).fold(0.0, f64::max)).log10();
+            opts.gate > 0.0
+                && out[i].contrast >= VISIT_CONTRAST
+                && d[0] < d[1]
+                && d[1] < d[2]
+                && d[2] >= d[3]
+                && d[3] > d[4]
+                && (d[2] - d[0]).min(d[2] - d[4]) >= SHARP_PEAK_DB.max(noise)
+        })
+        .map(|i| out[i].omega)
+        .collect();
+    for wp in peaks {
+        let (a, b) = (wp / ratio.powf(2.5), wp * ratio.powf(2.5));
+        out.retain(|p| p.omega < a || p.omega > b);
+        let q = PEAK_REFINE as i32;
+        let sub = ratio.powf(1.0 / PEAK_REFINE as f64);
+        for j in -2 * q..=2 * q {
+            let w = wp * sub.powi(j);
+            if let Some(p) = point(w, w / sub.sqrt(), w * sub.sqrt(), &mut cell_power, &mut sorted) {
+                out.push(p);
+            }
+        }
+        out.sort_by(|x, y| x.omega.total_cmp(&y.omega));
     }
     if out.len() < 5 {
         return Err(Error::InvalidArgument("fewer than five frequencies could be estimated".into()));
     }
     Ok(out)
 }
+
+/// How many times denser the grid is around a sharp peak (see [`frequency_response`]).
+pub const PEAK_REFINE: usize = 4;
+
+/// A local maximum of |G| that stands this far (dB) above the points two cells away on both
+/// sides is a lightly damped mode, and the grid is refined around it (ζ ≈ 0.1 or less at 40
+/// points per decade).
+pub const SHARP_PEAK_DB: f64 = 3.0;
 
 /// The contrast ([`FrdPoint::contrast`]) that marks a point a sweep visited (15 dB): noise alone
 /// reaches about 8 (a window's power at one bin is exponentially distributed, and the largest
@@ -362,6 +415,50 @@ pub const MIN_AVERAGES: f64 = 2.0;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_swept_lightly_damped_mode_s_peak_is_not_smeared_by_the_grid() {
+        // A log chirp (2-120 rad/s over 100 s) through a mode at 60 rad/s, ζ = 0.05: the grid
+        // is refined around the peak, so that a fit sees the mode's shape (7 points in its
+        // half-power band instead of 2), and the refined points are unbiased on average (0.03
+        // dB here; one point is within ±0.75 dB, noisier than a wide cell's).
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let g = crate::lti::TransferFunction::new(vec![3600.0], vec![1.0, 6.0, 3600.0]).unwrap();
+        let dt = 1e-3;
+        let mut plant = crate::sim::plant::AxisDynamics::new(&g, 0.0, dt).unwrap();
+        let n = 100_000;
+        let (w0, w1, t1) = (2.0f64, 120.0f64, n as f64 * dt);
+        let k = (w1 / w0).ln() / t1;
+        let (mut u, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let v = 0.1 * (w0 * ((k * t).exp() - 1.0) / k).sin() + 0.002 * rng.random_range(-1.0..1.0);
+            y.push(plant.rate());
+            plant.step(v);
+            u.push(v);
+        }
+        let sig = Signals { dt, t0: 0.0, u, y, r: None };
+        let pts = frequency_response(&sig, &SpectraOptions::default(), Method::Direct).unwrap();
+        let near: Vec<&FrdPoint> = pts.iter().filter(|p| (55.0..65.0).contains(&p.omega)).collect();
+        assert!(near.len() >= 10, "{} points in 55-65 rad/s: not refined", near.len());
+        // Each point against the truth at its own frequency, over the mode's half-power band.
+        let errs: Vec<f64> = near
+            .iter()
+            .filter(|p| (57.0..63.0).contains(&p.omega))
+            .map(|p| 20.0 * (p.g.norm() / g.freqresp(p.omega).norm()).log10())
+            .collect();
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        let worst = errs.iter().fold(0.0f64, |a, e| a.max(e.abs()));
+        assert!(
+            errs.len() >= 5 && mean.abs() < 0.1 && worst < 1.0,
+            "{} points, mean {mean} dB, worst {worst} dB",
+            errs.len()
+        );
+        // Away from the peak, the grid is the plain one.
+        let plain = (0..200).map(|i| 0.5 * 10f64.powf(i as f64 / 40.0)).filter(|w| (10.0..20.0).contains(w)).count();
+        assert_eq!(pts.iter().filter(|p| (10.0..20.0).contains(&p.omega)).count(), plain);
+    }
 
     #[test]
     fn a_known_filter_is_recovered_from_noise_input() {

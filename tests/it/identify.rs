@@ -496,12 +496,10 @@ fn the_independent_simulator_s_flights_are_identified_within_1_db_5_deg_and_1_ms
             let flown = analyze(&on_truth, &Gains::new(Arch::Cascade, ours.values).unwrap()).unwrap();
             eprintln!("  {req}: J_S {:.4} on the truth (its optimum {:.4}), J_R {:.4}", flown.js, best.js, flown.jr);
             assert!(flown.js <= 1.03 * best.js, "{log} {req}: J_S {} vs {}", flown.js, best.js);
-            // Known miss, left visible: on E2 the identified frame mode's peak is 0.5 dB low
-            // (the estimate at the peak is 1 dB low, smeared by the grid cell), and the lbw
-            // design, which sits on J_R = 1 at the mode, reaches J_R 1.10 on the truth. Every
-            // other case is within 1.05; E2-lbw is held at its measured value so that it cannot
-            // get worse unnoticed.
-            let jr_max = if (log, req) == ("E2_torque_chirp", "lbw") { 1.11 } else { 1.05 };
+            // E2-lbw sits on J_R = 1 at the frame mode: it reached 1.10 on the truth while the
+            // grid's cells smeared the mode's peak by 1 dB; with the grid refined around sharp
+            // peaks it is 1.045.
+            let jr_max = 1.05;
             assert!(flown.jr <= jr_max, "{log} {req}: J_R {}", flown.jr);
         }
     }
