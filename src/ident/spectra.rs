@@ -253,7 +253,7 @@ pub fn frequency_response(sig: &Signals, opts: &SpectraOptions, method: Method) 
                 continue;
             }
             sorted.clear();
-            sorted.extend_from_slice(&cell_power);
+            sorted.extend_from_slice(cell_power);
             let mid = sorted.len() / 2;
             let median = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
             // Too few windows make the median no measure of the feedback's level.
