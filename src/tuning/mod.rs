@@ -7,6 +7,7 @@ pub mod problem;
 pub mod qp;
 pub mod robust;
 pub mod tune;
+pub mod worst_case;
 
 // The plant and loop layer lives in `crate::loops`; its names stay reachable from here.
 pub use crate::loops::{closed_loop, nyquist, plant, point as loops};

@@ -18,6 +18,7 @@
 use super::problem::Problem;
 use super::tune::FEAS_TOL;
 use super::tune::{analyze, multistart, Outcome, TuneOptions};
+use super::worst_case::{member_figures, search, RangeSearch};
 use super::{AxisPlant, Termination};
 use crate::arch::{ControlLaw, Gains};
 use crate::error::{Error, Result};
@@ -28,6 +29,9 @@ use rayon::prelude::*;
 pub const RECHECK_TOL: f64 = 1e-3;
 /// Synthesis rounds (the first, plus re-tunes with added members).
 pub const MAX_ROUNDS: usize = 3;
+/// Further rounds that raise the synthesis model's Padé order or scale its `W_R` for the
+/// sampled loop (see [`tune_robust`]).
+pub const FIX_ROUNDS: usize = 5;
 
 /// The parametric uncertainty of a family: ranges sampled at evenly spaced points, corners
 /// included (a model file's `[uncertainty]` table converts into this).
@@ -83,21 +87,27 @@ pub fn member_specs(base_names: &[String], delay0: f64, unc: &Ranges, n: usize) 
                 if b == 0 && same(g, 1.0) && d.is_none_or(|t| same(t, delay0)) {
                     continue;
                 }
-                let mut parts = Vec::new();
-                if b > 0 {
-                    parts.push(name.clone());
-                }
-                if unc.gain.is_some() {
-                    parts.push(format!("gain {}", short(g)));
-                }
-                if let Some(t) = d {
-                    parts.push(format!("delay {} ms", short(t * 1e3)));
-                }
-                out.push(MemberSpec { base: b, gain: g, delay: d, label: parts.join(", ") });
+                out.push(MemberSpec { base: b, gain: g, delay: d, label: member_label(b, name, g, d, unc) });
             }
         }
     }
     out
+}
+
+/// A member's name: `gain 0.8, delay 3.47 ms`, `heavy.toml, gain 1.2` (base plant `b` named
+/// `name`; only the ranges that `unc` has).
+pub fn member_label(b: usize, name: &str, gain: f64, delay: Option<f64>, unc: &Ranges) -> String {
+    let mut parts = Vec::new();
+    if b > 0 {
+        parts.push(name.to_string());
+    }
+    if unc.gain.is_some() {
+        parts.push(format!("gain {}", short(gain)));
+    }
+    if let Some(t) = delay {
+        parts.push(format!("delay {} ms", short(t * 1e3)));
+    }
+    parts.join(", ")
 }
 
 /// A family ready to tune: the base plants and the law and weights shared by the members.
@@ -194,8 +204,14 @@ pub struct DenseCheck {
     pub worst_jr: f64,
     /// Who.
     pub worst_jr_member: String,
+    /// Who, as a member.
+    #[serde(skip)]
+    pub worst_jr_spec: MemberSpec,
     /// Every checked loop is stable.
     pub all_stable: bool,
+    /// The worst case over the continuous ranges, searched from the grid's worst points and
+    /// every corner (`None` without ranges). The worst figures above include it.
+    pub search: Option<RangeSearch>,
 }
 
 /// Worst `J_S` and `J_R` over members (`∞` when one is unstable).
@@ -252,6 +268,13 @@ pub struct RobustResult {
     pub evaluations: usize,
     /// Why the winning start stopped.
     pub termination: Termination,
+    /// The Padé order of the synthesis model at the end (raised from the family's when the
+    /// exact delay's worst case exceeded `J_R ≤ 1`).
+    pub pade: usize,
+    /// The factor on `W_R`'s gain that the synthesis used so that the loop as the autopilot
+    /// samples it meets `J_R ≤ 1` (1 when it was not needed); the figures are on the
+    /// requirement's own `W_R`.
+    pub wr_factor: f64,
 }
 
 impl RobustResult {
@@ -297,66 +320,70 @@ pub fn member_reports(family: &Family, members: &[MemberSpec], gains: &Gains) ->
 /// `(J_S, J_R)` per member.
 pub type NormPairs = Vec<(f64, f64)>;
 
-/// `J_S`, `J_R` of `gains` on every member of `members` (certified norms; `∞` if unstable).
+/// `J_S`, `J_R` of `gains` on every member of `members`: the worst of the certified Padé
+/// norms, the exact delay's and the sampled loop's (`∞` if unstable).
 fn member_norms(family: &Family, members: &[MemberSpec], gains: &Gains) -> Result<NormPairs> {
-    members
-        .par_iter()
-        .map(|m| {
-            let p = family.problem(m)?;
-            let n = p.norms(&gains.values, &[], &[])?;
-            if !n.stable {
-                return Ok((f64::INFINITY, f64::INFINITY));
-            }
-            // As the autopilot samples the loop, when it does: the worse of the two.
-            match &p.sampled {
-                Some(c) => {
-                    let f = c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?;
-                    Ok(if f.stable {
-                        (n.js.value.max(f.js), n.jr.value.max(f.jr))
-                    } else {
-                        (f64::INFINITY, f64::INFINITY)
-                    })
-                }
-                None => Ok((n.js.value, n.jr.value)),
-            }
-        })
-        .collect()
+    members.par_iter().map(|m| member_figures(family, m, gains)).collect()
 }
 
-/// The dense re-check: `J_S`, `J_R` and stability on `check_samples` points per range; also
-/// returns the dense members and their norms.
+/// The dense re-check: `J_S`, `J_R` and stability on `check_samples` points per range, then
+/// the worst case over the continuous ranges ([`search`], from the grid's worst points and
+/// every corner); also returns the dense members and their norms.
 pub fn dense_check(family: &Family, gains: &Gains) -> Result<(DenseCheck, Vec<MemberSpec>, NormPairs)> {
     let members = family.check_members();
     let norms = member_norms(family, &members, gains)?;
     let worst =
         |f: fn(&(f64, f64)) -> f64| (0..norms.len()).fold(0, |b, i| if f(&norms[i]) > f(&norms[b]) { i } else { b });
     let (i, j) = (worst(|v| v.0), worst(|v| v.1));
-    let check = DenseCheck {
+    let mut check = DenseCheck {
         members: members.len(),
         worst_js: norms[i].0,
         worst_js_member: members[i].label.clone(),
         worst_jr: norms[j].1,
         worst_jr_member: members[j].label.clone(),
+        worst_jr_spec: members[j].clone(),
         all_stable: norms.iter().all(|v| v.0.is_finite()),
+        search: None,
     };
+    if check.all_stable {
+        let seeds = [members[i].clone(), members[j].clone()];
+        check.search = search(family, gains, &seeds, family.ranges.check_samples)?;
+    }
+    if let Some(s) = &check.search {
+        if s.worst_js > check.worst_js {
+            check.worst_js = s.worst_js;
+            check.worst_js_member = s.worst_js_member.clone();
+        }
+        if s.worst_jr > check.worst_jr {
+            check.worst_jr = s.worst_jr;
+            check.worst_jr_member = s.worst_jr_member.clone();
+            check.worst_jr_spec = s.worst_jr_spec.clone();
+        }
+        check.all_stable &= s.all_stable;
+    }
     Ok((check, members, norms))
 }
 
 /// Tunes one gain set for the whole family (see the module documentation).
 pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> {
+    // The synthesis family (its W_R scaled and its Padé order raised as needed) and the family
+    // that judges it, as given (so that `tune analyze --robust` of the gains says the same).
+    let (mut synth, judge) = (family.clone(), family);
     let mut specs = family.synthesis_members();
     let mut added = Vec::new();
     let mut evaluations = 0;
     let mut round = 0;
+    let mut wr_factor = 1.0f64;
     loop {
         round += 1;
-        let problems: Vec<Problem> = specs.par_iter().map(|m| family.problem(m)).collect::<Result<_>>()?;
+        let problems: Vec<Problem> = specs.par_iter().map(|m| synth.problem(m)).collect::<Result<_>>()?;
         let ms = multistart(&problems, opts)?;
         evaluations += ms.evaluations;
         let best = &ms.starts[ms.best];
         let gains = Gains::new(family.law.arch, best.result.gains)?;
-        let (check, dense, norms) = dense_check(family, &gains)?;
-        let (worst_js, worst_jr) = (best.result.js, best.result.jr);
+        let (check, dense, norms) = dense_check(judge, &gains)?;
+        let members = member_reports(judge, &specs, &gains)?;
+        let (worst_js, worst_jr) = worst_of(&members);
         // Dense members that do worse than the family (or break stability) join it.
         let mut joining: Vec<MemberSpec> = Vec::new();
         if round < MAX_ROUNDS && best.feasible {
@@ -365,14 +392,47 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
             let pick = |f: fn(&(f64, f64)) -> f64, lim: f64| {
                 (0..norms.len()).filter(|&k| f(&norms[k]) > lim).max_by(|&a, &b| f(&norms[a]).total_cmp(&f(&norms[b])))
             };
-            for k in [pick(|v| v.0, js_lim), pick(|v| v.1, jr_lim)].into_iter().flatten() {
-                if !specs.contains(&dense[k]) && !joining.contains(&dense[k]) {
-                    joining.push(dense[k].clone());
+            let mut candidates: Vec<MemberSpec> =
+                [pick(|v| v.0, js_lim), pick(|v| v.1, jr_lim)].into_iter().flatten().map(|k| dense[k].clone()).collect();
+            // The worst cases between the samples join too.
+            if let Some(s) = &check.search {
+                if s.worst_js > js_lim {
+                    candidates.push(s.worst_js_spec.clone());
+                }
+                if s.worst_jr > jr_lim {
+                    candidates.push(s.worst_jr_spec.clone());
+                }
+            }
+            for m in candidates {
+                if !specs.contains(&m) && !joining.contains(&m) {
+                    joining.push(m);
                 }
             }
         }
+        // A worst case over J_R <= 1 that the synthesis family already holds on its model: by
+        // the exact delay, the Padé order is raised (as `tune_exact_delay` does for one plant);
+        // by the sampled loop, W_R is scaled by the measured ratio (J_R is linear in W_R).
+        if joining.is_empty() && best.feasible && check.worst_jr > 1.0 + FEAS_TOL && round < MAX_ROUNDS + FIX_ROUNDS {
+            let p = judge.problem(&check.worst_jr_spec)?;
+            let n = p.norms(&gains.values, &[], &[])?;
+            let (_, exact) = p.exact_norms(&gains.values)?;
+            let sampled = match &p.sampled {
+                Some(c) => Some(c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?),
+                None => None,
+            };
+            let continuous = n.jr.value.max(exact);
+            if exact > n.jr.value * (1.0 + FEAS_TOL) && exact > 1.0 + FEAS_TOL && synth.pade < crate::lti::pade::MAX_ORDER
+            {
+                synth.pade = (synth.pade + 2).min(crate::lti::pade::MAX_ORDER);
+                continue;
+            }
+            if let Some(f) = sampled.filter(|f| f.stable && f.jr > continuous && n.stable && continuous > 0.0) {
+                wr_factor = (wr_factor * 1.001).max(wr_factor * f.jr / continuous * 1.002);
+                synth.wr = crate::weights::Weight::new(family.wr.k * wr_factor, family.wr.p, family.wr.z)?;
+                continue;
+            }
+        }
         if joining.is_empty() {
-            let members = member_reports(family, &specs, &gains)?;
             let met = best.feasible
                 && worst_js <= 1.0
                 && check.all_stable
@@ -393,6 +453,8 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
                 iterations: best.result.iterations,
                 evaluations,
                 termination: best.result.termination,
+                pade: synth.pade,
+                wr_factor,
             });
         }
         added.extend(joining.iter().map(|m| m.label.clone()));

@@ -183,22 +183,42 @@ fn an_unstable_dense_member_makes_the_run_infeasible() {
 
 #[test]
 fn regression_a_robust_export_is_checked_on_every_member_as_it_will_fly() {
-    // The hbw design for the ±20 % gain, ±50 % delay family: the nominal loop as written has
-    // J_R 0.54, but at the corner (gain 1.2, delay 10.4 ms) the gains as written (rounded to
-    // the parameter file's precision) give J_R 1.0000011 > 1. The export checked the nominal
-    // only and wrote the file with exit 0; it is now refused, naming the member.
+    // The hbw design for the ±20 % gain, ±50 % delay family in PX4's loop. The export once
+    // checked the nominal only and wrote a file whose corner member (gain 1.2, delay 10.4 ms)
+    // had J_R 1.0000011 as written; it then refused it, naming the member. `--robust` now tunes
+    // for the sampled loop over the ranges (W_R scaled by 1.017), so the file is written, and it
+    // is safe on every member as it will fly: the robust analysis of the written gains in the
+    // same loop, grid and range search, says so.
     let dir = tempfile::tempdir().unwrap();
-    let f = dir.path().join("r.params");
+    let (file, g) = (dir.path().join("r.params"), dir.path().join("g.toml"));
     let out = common::tune()
         .args(["--robust", "--arch", "cascade", "--req", "hbw", "--autopilot", "px4", "data/pitch-uncertain.toml"])
         .args(["--emit", "px4"])
-        .arg(&f)
+        .arg(&file)
+        .arg("-o")
+        .arg(&g)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
-    assert!(err.contains("member gain 1.2, delay 10.41 ms has J_R"), "{err}");
-    assert!(!f.exists());
+    assert_eq!(out.status.code(), Some(1), "J_S is not met, the design is safe: {err}");
+    assert!(err.contains("W_R scaled by"), "{err}");
+    assert!(file.exists() && g.exists());
+    let (code, v) = json(&[
+        "analyze",
+        "--robust",
+        "--req",
+        "hbw",
+        "--autopilot",
+        "px4",
+        "--gains",
+        g.to_str().unwrap(),
+        "data/pitch-uncertain.toml",
+    ]);
+    assert_eq!(code, Some(1), "{v}");
+    let check = &v["robust"]["check"];
+    assert_eq!(check["all_stable"], true, "{check}");
+    assert!(f(&check["worst_jr"]) <= 1.0 + 1e-6, "{check}");
+    assert_eq!(check["search"]["sampled"], true, "{check}");
 }
 
 #[test]
@@ -206,15 +226,20 @@ fn regression_no_report_file_is_written_when_the_export_is_refused() {
     // Issue 21, defect 5: `-o` was written though `--emit` was refused (exit 3).
     let dir = tempfile::tempdir().unwrap();
     let (g, f) = (dir.path().join("g.toml"), dir.path().join("r.params"));
+    // Gains held where members are unstable as they will fly: the export is refused on the
+    // family's check, and the report file with it.
     let out = common::tune()
         .args(["--robust", "--arch", "cascade", "--req", "hbw", "--autopilot", "px4", "data/pitch-uncertain.toml"])
+        .args(["--fix", "kp=0.6", "--fix", "kr=12"])
         .arg("-o")
         .arg(&g)
         .args(["--emit", "px4"])
         .arg(&f)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("as it will fly, a member of the family is unstable"), "{err}");
     assert!(!g.exists() && !f.exists());
     // Unstable gains given to analyze are no gains file either.
     let bad = dir.path().join("bad.toml");
@@ -226,4 +251,74 @@ fn regression_no_report_file_is_written_when_the_export_is_refused() {
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
     assert!(!bad.exists());
+}
+
+/// Issue 22: a robust design is certified over its continuous ranges, not only at its samples.
+/// Its gains are evaluated here independently of the tuner: the paper's cascade loop written
+/// out (`Δ = 1 + PI·G(1 + K̃_R/s) + K_D s G`, `R = −K̃_R PI/Δ`, `S = 1 + G R/s`) with the plant's
+/// polynomials and the exact delay `e^{−jωτ}`, on a 21 × 21 grid of the gain and delay ranges
+/// (corners included) and 1,500 frequencies refined at every local maximum. Before the range
+/// search the design met J_R ≤ 1 on its 121 re-check members with the Padé delay, and this
+/// grid found J_R 1.00005 at the corner (gain 1.2, delay 10.4 ms); the search's worst case is
+/// now within the reported figure and J_R ≤ 1 + 1e-6.
+#[test]
+fn regression_a_robust_design_holds_between_its_samples_on_an_independent_dense_grid() {
+    use attune::linalg::C64;
+    let (code, v) = json(&["--robust", "--arch", "cascade", "--req", "hbw", "data/pitch-uncertain.toml"]);
+    assert!(matches!(code, Some(0) | Some(1)), "{v}");
+    let r = &v["robust"];
+    let search = &r["check"]["search"];
+    assert_eq!(search["all_stable"], true, "{search}");
+    let [kp, ki, kd, kr] = ["kp", "ki", "kd", "kr"].map(|k| f(&v["gains"][k]));
+    let wr = &v["wr"];
+    let (wk, wp, wz) = (f(&wr["k"]), f(&wr["p"]), f(&wr["z"]));
+    // data/pitch.toml's plant: rate/moment = num/den.
+    let (num, den) = ([9216.69, 23244.8], [1.0, 20.8856, 110.458, 860.449]);
+    let poly = |c: &[f64], s: C64| c.iter().fold(C64::new(0.0, 0.0), |a, &x| a * s + x);
+    let jr_at = |gain: f64, tau: f64| {
+        let val = |w: f64| {
+            let s = C64::new(0.0, w);
+            let g = poly(&num, s) / poly(&den, s) * gain * C64::from_polar(1.0, -w * tau);
+            let pi = kp + ki / s;
+            let delta = 1.0 + pi * g * (1.0 + kr / s) + kd * s * g;
+            let rr = -kr * pi / delta;
+            (wk * (s + wz) / (s + wp) * rr).norm()
+        };
+        let grid: Vec<f64> = (0..1500).map(|i| 0.01 * 1e6f64.powf(i as f64 / 1499.0)).collect();
+        let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
+        let mut best = vals.iter().cloned().fold(0.0, f64::max);
+        for k in 1..grid.len() - 1 {
+            if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
+                // Golden-section refinement between the neighbours.
+                let (mut a, mut b) = (grid[k - 1], grid[k + 1]);
+                let phi = 0.5 * (5f64.sqrt() - 1.0);
+                for _ in 0..60 {
+                    let (c, d) = (b - phi * (b - a), a + phi * (b - a));
+                    if val(c) > val(d) {
+                        b = d;
+                    } else {
+                        a = c;
+                    }
+                }
+                best = best.max(val(0.5 * (a + b)));
+            }
+        }
+        best
+    };
+    let (mut worst, mut at) = (0.0f64, (0.0, 0.0));
+    for i in 0..21 {
+        for j in 0..21 {
+            let gain = 0.8 + 0.4 * i as f64 / 20.0;
+            let tau = 0.0034715 + (0.0104145 - 0.0034715) * j as f64 / 20.0;
+            let jr = jr_at(gain, tau);
+            if jr > worst {
+                (worst, at) = (jr, (gain, tau));
+            }
+        }
+    }
+    eprintln!("independent dense grid: worst J_R {worst:.9} at gain {}, delay {} ms", at.0, at.1 * 1e3);
+    let reported = f(&r["check"]["worst_jr"]);
+    assert!(worst <= 1.0 + 1e-6, "J_R {worst} at {at:?} on the dense grid");
+    assert!(worst <= reported * (1.0 + 1e-6), "the dense grid's {worst} exceeds the reported worst case {reported}");
+    assert!((reported - worst).abs() < 1e-4, "the reported worst case {reported} is far from the grid's {worst}");
 }

@@ -129,7 +129,7 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     );
     text += &table(members);
     text += &format!(
-        "re-check   {} members ({} points per range): worst J_S {} ({}), worst J_R {} ({}), {}\n",
+        "re-check   {} members ({} points per range) and the range search: worst J_S {} ({}), worst J_R {} ({}), {}\n",
         check.members,
         lf.uncertainty.check_samples,
         num(check.worst_js, 6),
@@ -138,6 +138,22 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         check.worst_jr_member,
         if check.all_stable { "all stable" } else { "SOME UNSTABLE" }
     );
+    if let Some(r) = &check.search {
+        let holds = r.all_stable && r.worst_jr <= 1.0 + attune::tuning::tune::FEAS_TOL;
+        text += &format!(
+            "ranges     {}: worst J_S {} ({}), worst J_R {} ({}); by compass searches over the continuous ranges \
+             from {} starts (every corner and the grid's worst points), {} evaluations; each figure the worst of the \
+             Padé model's, the exact delay's{}\n",
+            if holds { "J_R <= 1 certified over the ranges" } else { "J_R <= 1 NOT certified over the ranges" },
+            num(r.worst_js, 6),
+            r.worst_js_member,
+            num(r.worst_jr, 6),
+            r.worst_jr_member,
+            r.starts,
+            r.evaluations,
+            if r.sampled { " and the sampled loop's" } else { "" }
+        );
+    }
     // The synthesis uses the Padé delay; say where the exact delay tells otherwise.
     let rel = |a: f64, b: f64| if a.is_finite() && b.is_finite() { (a - b).abs() / b.abs().max(1e-300) } else { 0.0 };
     for m in members {
@@ -262,6 +278,19 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let a = analyze(&problem, &res.gains).with_context(|| path.display().to_string())?;
     let model_str = path.display().to_string();
     let mut warnings = Report::delay_warnings(&problem, &a);
+    if res.pade != problem.pade {
+        warnings.push(format!(
+            "the family's Padé order was raised from {} to {} so that J_R <= 1 holds with the exact delay over the ranges",
+            problem.pade, res.pade
+        ));
+    }
+    if res.wr_factor != 1.0 {
+        warnings.push(format!(
+            "tuned with W_R scaled by {} so that J_R <= 1 holds over the family in the loop as the autopilot samples \
+             it (the continuous loops' J_R is then below 1)",
+            num(res.wr_factor, 5)
+        ));
+    }
     if !res.feasible {
         warnings.push(format!(
             "no start found gains that keep every member stable with J_R <= 1 (best worst case: J_R = {})",
