@@ -392,8 +392,11 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
             let pick = |f: fn(&(f64, f64)) -> f64, lim: f64| {
                 (0..norms.len()).filter(|&k| f(&norms[k]) > lim).max_by(|&a, &b| f(&norms[a]).total_cmp(&f(&norms[b])))
             };
-            let mut candidates: Vec<MemberSpec> =
-                [pick(|v| v.0, js_lim), pick(|v| v.1, jr_lim)].into_iter().flatten().map(|k| dense[k].clone()).collect();
+            let mut candidates: Vec<MemberSpec> = [pick(|v| v.0, js_lim), pick(|v| v.1, jr_lim)]
+                .into_iter()
+                .flatten()
+                .map(|k| dense[k].clone())
+                .collect();
             // The worst cases between the samples join too.
             if let Some(s) = &check.search {
                 if s.worst_js > js_lim {
@@ -421,7 +424,9 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
                 None => None,
             };
             let continuous = n.jr.value.max(exact);
-            if exact > n.jr.value * (1.0 + FEAS_TOL) && exact > 1.0 + FEAS_TOL && synth.pade < crate::lti::pade::MAX_ORDER
+            if exact > n.jr.value * (1.0 + FEAS_TOL)
+                && exact > 1.0 + FEAS_TOL
+                && synth.pade < crate::lti::pade::MAX_ORDER
             {
                 synth.pade = (synth.pade + 2).min(crate::lti::pade::MAX_ORDER);
                 continue;
