@@ -19,7 +19,8 @@
 //! * [`loops`]: the axis plant, the closed loops around it, and the loop as an autopilot samples
 //!   it ([`loops::sampled`]),
 //! * [`metrics`], [`response`]: bandwidths, margins, time and frequency responses,
-//! * [`tuning`]: the structured H∞ synthesis (the problem, the SQP optimiser, robust families),
+//! * [`tuning`]: the structured H∞ synthesis (the problem, the SQP optimiser, robust families
+//!   and their worst case over the ranges),
 //! * [`ident`]: identification of an axis model from flight data,
 //! * [`autopilot`]: PX4 and ArduPilot profiles (their loops, defaults, ranges and parameter
 //!   files),
