@@ -330,6 +330,15 @@ fn member_norms(family: &Family, members: &[MemberSpec], gains: &Gains) -> Resul
 /// the worst case over the continuous ranges ([`search`], from the grid's worst points and
 /// every corner); also returns the dense members and their norms.
 pub fn dense_check(family: &Family, gains: &Gains) -> Result<(DenseCheck, Vec<MemberSpec>, NormPairs)> {
+    dense_check_if(family, gains, |_| true)
+}
+
+/// [`dense_check`], with the range search only when `searched` says so of the grid's result.
+fn dense_check_if(
+    family: &Family,
+    gains: &Gains,
+    searched: impl Fn(&DenseCheck) -> bool,
+) -> Result<(DenseCheck, Vec<MemberSpec>, NormPairs)> {
     let members = family.check_members();
     let norms = member_norms(family, &members, gains)?;
     let worst =
@@ -345,7 +354,7 @@ pub fn dense_check(family: &Family, gains: &Gains) -> Result<(DenseCheck, Vec<Me
         all_stable: norms.iter().all(|v| v.0.is_finite()),
         search: None,
     };
-    if check.all_stable {
+    if check.all_stable && searched(&check) {
         let seeds = [members[i].clone(), members[j].clone()];
         check.search = search(family, gains, &seeds, family.ranges.check_samples)?;
     }
@@ -381,7 +390,9 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
         evaluations += ms.evaluations;
         let best = &ms.starts[ms.best];
         let gains = Gains::new(family.law.arch, best.result.gains)?;
-        let (check, dense, norms) = dense_check(judge, &gains)?;
+        // The range search where the grid holds J_R <= 1 (where it does not, the design is re-tuned
+        // or fails on the grid alone).
+        let (check, dense, norms) = dense_check_if(judge, &gains, |c| c.worst_jr <= 1.0 + FEAS_TOL)?;
         let members = member_reports(judge, &specs, &gains)?;
         let (worst_js, worst_jr) = worst_of(&members);
         // Dense members that do worse than the family (or break stability) join it.

@@ -21,7 +21,7 @@ use crate::error::Result;
 use rayon::prelude::*;
 
 /// The smallest compass step, as a fraction of a range.
-pub const MIN_STEP: f64 = 1e-3;
+pub const MIN_STEP: f64 = 1e-2;
 
 /// Evaluations per start at most.
 pub const MAX_EVALS_PER_START: usize = 40;

@@ -435,7 +435,11 @@ impl Problem {
     }
 
     fn weighted(&self, ch: Channel, gains: &[f64; 4], s: C64, g: C64) -> C64 {
-        let p = loop_point(&self.law, gains, s, g);
+        self.weighted_at(ch, &loop_point(&self.law, gains, s, g), s)
+    }
+
+    /// Channel `ch` of a loop point `p` at `s`.
+    fn weighted_at(&self, ch: Channel, p: &crate::loops::LoopPoint, s: C64) -> C64 {
         match ch {
             Channel::Sensitivity => self.ws.eval(s) * p.sens,
             Channel::Control => self.wr.eval(s) * p.ctrl,

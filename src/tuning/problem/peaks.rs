@@ -113,10 +113,20 @@ impl Problem {
         let grid = log_grid(lo, hi, 4000);
         let step = (grid[1] / grid[0]).ln();
         let mut res = [0.0f64; 2];
-        for (slot, ch) in [Channel::Sensitivity, Channel::Control].into_iter().enumerate() {
+        // The plant and the loop are evaluated once per grid frequency for both channels.
+        let channels = [Channel::Sensitivity, Channel::Control];
+        let mut both: [Vec<f64>; 2] = [Vec::with_capacity(grid.len()), Vec::with_capacity(grid.len())];
+        for &w in &grid {
+            let s = C64::new(0.0, w);
+            let lp = crate::loops::loop_point(&self.law, gains, s, exact.eval(s));
+            for (slot, &ch) in channels.iter().enumerate() {
+                both[slot].push(crate::linalg::cabs(self.weighted_at(ch, &lp, s)));
+            }
+        }
+        for (slot, ch) in channels.into_iter().enumerate() {
             let mut f =
                 |w: f64| crate::linalg::cabs(self.weighted(ch, gains, C64::new(0.0, w), exact.eval(C64::new(0.0, w))));
-            let vals: Vec<f64> = grid.iter().map(|&w| f(w)).collect();
+            let vals = std::mem::take(&mut both[slot]);
             let mut best = vals.iter().cloned().fold(0.0, f64::max);
             for k in 1..grid.len() - 1 {
                 if vals[k] >= vals[k - 1] && vals[k] > vals[k + 1] {
