@@ -401,20 +401,36 @@ fn disk_margin_requirement_is_enforced() {
 #[test]
 fn regression_a_tiny_integral_gain_is_not_called_unstable() {
     // ki = 1e-15 put its closed-loop pole at −7e-15, which the eigenvalues cannot tell from
-    // the axis: the report said UNSTABLE (a pole certainly in the right half-plane), wrongly.
-    for ki in ["1e-15", "1e-30", "1e-320"] {
+    // the axis: the report said UNSTABLE (a pole certainly in the right half-plane), wrongly,
+    // then NOT CERTIFIED STABLE (issue 22: any ki from 1e-320 to 1e-20). The pole's side is now
+    // decided by perturbation of the integrator's zero eigenvalue (`K_I μ`, μ ≈ −1/K_P), and the
+    // norms are the limit as ki → 0+: those of ki = 0, and within 1e-6 of a ki (1e-6) whose pole
+    // the eigenvalues resolve, certified the ordinary way.
+    let figures = |ki: &str| {
         let gains = format!("kp=0.142,ki={ki},kd=0.00263,kr=12.5");
-        let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gains, "data/pitch.toml"];
-        let (code, v) = tune_json(&args);
-        assert_eq!(code, Some(3), "{ki}: not certified, so not flown");
-        assert_eq!(v["stable"], false);
-        let p = v["axis_pole"].as_array().unwrap_or_else(|| panic!("{ki}: no axis_pole: {v}"));
-        assert!(p[0].as_f64().unwrap().abs() < 1e-9 && p[1].as_f64().unwrap() == 0.0, "{ki}: {p:?}");
-        let out = tune().args(args).output().unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        assert!(text.contains("NOT CERTIFIED STABLE") && !text.contains("UNSTABLE"), "{ki}: {text}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("give ki = 0"), "{ki}");
+        let (code, v) =
+            tune_json(&["analyze", "--arch", "cascade", "--req", "hbw", "--gains", &gains, "data/pitch.toml"]);
+        (code, v["stable"].clone(), v["js"].as_f64(), v["jr"].as_f64(), v["axis_pole"].clone())
+    };
+    let (code0, _, js0, jr0, _) = figures("0");
+    let (_, _, js6, jr6, _) = figures("1e-6");
+    let (js0, jr0, js6, jr6) = (js0.unwrap(), jr0.unwrap(), js6.unwrap(), jr6.unwrap());
+    assert!((js6 / js0 - 1.0).abs() < 1e-6 && (jr6 / jr0 - 1.0).abs() < 1e-6, "{js6} {js0} {jr6} {jr0}");
+    for ki in ["1e-15", "1e-20", "1e-30", "1e-300", "1e-320"] {
+        let (code, stable, js, jr, axis) = figures(ki);
+        assert_eq!((code, stable, axis), (code0, serde_json::Value::Bool(true), serde_json::Value::Null), "{ki}");
+        assert_eq!((js, jr), (Some(js0), Some(jr0)), "{ki}");
     }
+    // Where the perturbation does not decide (kp = 0: the integrator's pole is no longer simple
+    // to first order), the report still says NOT CERTIFIED STABLE, not UNSTABLE.
+    let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=0,ki=1e-20,kd=0.00263,kr=12.5"];
+    let args: Vec<&str> = args.iter().copied().chain(["data/pitch.toml"]).collect();
+    let (code, v) = tune_json(&args);
+    assert_eq!(code, Some(3), "not certified, so not flown");
+    assert!(v["axis_pole"].is_array(), "{v}");
+    let out = tune().args(&args).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("NOT CERTIFIED STABLE") && !text.contains("status     UNSTABLE"), "{text}");
     // A clearly unstable design still reads UNSTABLE, with no axis pole.
     let args = ["analyze", "--arch", "cascade", "--req", "hbw", "--gains", "kp=1,ki=0,kd=0,kr=3", "data/pitch.toml"];
     let (code, v) = tune_json(&args);

@@ -15,6 +15,7 @@
 //! the Nyquist criterion on the data ([`super::nyquist`]).
 
 use super::closed_loop::{closed_loop, input, output};
+mod integrator;
 mod peaks;
 
 use super::loops::loop_point;
@@ -316,6 +317,12 @@ impl Problem {
         o.hints = hints_s.to_vec();
         let js = hinf_norm(&s, &o)?;
         if !js.stability.is_stable() {
+            // An integral gain too small for its pole to be resolved: stability by perturbation.
+            if let crate::norm::Stability::ImaginaryAxisPole { .. } = js.stability {
+                if let Some(n) = self.tiny_integrator_norms(gains)? {
+                    return Ok(n);
+                }
+            }
             let u = ChannelNorm::UNSTABLE;
             let axis_pole = match js.stability {
                 crate::norm::Stability::ImaginaryAxisPole { pole } => Some(pole),
