@@ -427,22 +427,18 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
         // the exact delay, the Padé order is raised (as `tune_exact_delay` does for one plant);
         // by the sampled loop, W_R is scaled by the measured ratio (J_R is linear in W_R).
         if joining.is_empty() && best.feasible && check.worst_jr > 1.0 + FEAS_TOL && round < MAX_ROUNDS + FIX_ROUNDS {
-            let p = judge.problem(&check.worst_jr_spec)?;
-            let n = p.norms(&gains.values, &[], &[])?;
-            let (_, exact) = p.exact_norms(&gains.values)?;
-            let sampled = match &p.sampled {
-                Some(c) => Some(c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?),
-                None => None,
-            };
-            let continuous = n.jr.value.max(exact);
-            if exact > n.jr.value * (1.0 + FEAS_TOL)
-                && exact > 1.0 + FEAS_TOL
-                && synth.pade < crate::lti::pade::MAX_ORDER
+            let parts = super::worst_case::member_parts(judge, &check.worst_jr_spec, &gains)?;
+            let pade_jr = parts.pade.map_or(f64::INFINITY, |v| v.1);
+            let exact = parts.exact.1;
+            let continuous = pade_jr.max(exact);
+            if exact > pade_jr * (1.0 + FEAS_TOL) && exact > 1.0 + FEAS_TOL && synth.pade < crate::lti::pade::MAX_ORDER
             {
                 synth.pade = (synth.pade + 2).min(crate::lti::pade::MAX_ORDER);
                 continue;
             }
-            if let Some(f) = sampled.filter(|f| f.stable && f.jr > continuous && n.stable && continuous > 0.0) {
+            if let Some(f) =
+                parts.sampled.filter(|f| f.stable && f.jr > continuous && parts.pade.is_some() && continuous > 0.0)
+            {
                 wr_factor = (wr_factor * 1.001).max(wr_factor * f.jr / continuous * 1.002);
                 synth.wr = crate::weights::Weight::new(family.wr.k * wr_factor, family.wr.p, family.wr.z)?;
                 continue;

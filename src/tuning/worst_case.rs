@@ -53,27 +53,53 @@ pub struct RangeSearch {
     pub sampled: bool,
 }
 
-/// `(J_S, J_R)` of one member: the worst of the Padé model's certified norms, the exact delay's
-/// and, where the autopilot samples the loop, the sampled loop's (`∞` if unstable).
-pub fn member_figures(family: &Family, m: &MemberSpec, gains: &Gains) -> Result<(f64, f64)> {
+/// One member's figures by their source.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MemberParts {
+    /// The Padé model's certified `(J_S, J_R)`, `None` when that loop is unstable (the other
+    /// parts are then not evaluated).
+    pub pade: Option<(f64, f64)>,
+    /// `(J_S, J_R)` with the exact delay.
+    pub exact: (f64, f64),
+    /// The loop as the autopilot samples it, where it does.
+    pub sampled: Option<crate::loops::sampled::SampledFigures>,
+}
+
+impl MemberParts {
+    /// `(J_S, J_R)`: the worst of the parts (`∞` if a loop is unstable).
+    pub fn worst(&self) -> (f64, f64) {
+        let Some((js, jr)) = self.pade else { return (f64::INFINITY, f64::INFINITY) };
+        let (mut js, mut jr) = (js.max(self.exact.0), jr.max(self.exact.1));
+        if let Some(f) = &self.sampled {
+            if !f.stable {
+                return (f64::INFINITY, f64::INFINITY);
+            }
+            js = js.max(f.js);
+            jr = jr.max(f.jr);
+        }
+        (js, jr)
+    }
+}
+
+/// The parts of one member's figures (see [`MemberParts`]).
+pub fn member_parts(family: &Family, m: &MemberSpec, gains: &Gains) -> Result<MemberParts> {
     let p = family.problem(m)?;
     let n = p.norms(&gains.values, &[], &[])?;
     if !n.stable {
-        return Ok((f64::INFINITY, f64::INFINITY));
+        return Ok(MemberParts { pade: None, exact: (f64::INFINITY, f64::INFINITY), sampled: None });
     }
-    let (mut js, mut jr) = (n.js.value, n.jr.value);
-    let (ejs, ejr) = p.exact_norms(&gains.values)?;
-    js = js.max(ejs);
-    jr = jr.max(ejr);
-    if let Some(c) = &p.sampled {
-        let f = c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?;
-        if !f.stable {
-            return Ok((f64::INFINITY, f64::INFINITY));
-        }
-        js = js.max(f.js);
-        jr = jr.max(f.jr);
-    }
-    Ok((js, jr))
+    let exact = p.exact_norms(&gains.values)?;
+    let sampled = match &p.sampled {
+        Some(c) => Some(c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?),
+        None => None,
+    };
+    Ok(MemberParts { pade: Some((n.js.value, n.jr.value)), exact, sampled })
+}
+
+/// `(J_S, J_R)` of one member: the worst of the Padé model's certified norms, the exact delay's
+/// and, where the autopilot samples the loop, the sampled loop's (`∞` if unstable).
+pub fn member_figures(family: &Family, m: &MemberSpec, gains: &Gains) -> Result<(f64, f64)> {
+    Ok(member_parts(family, m, gains)?.worst())
 }
 
 /// The member at box coordinates `x` (each in `[0, 1]`, gain first when both ranges exist).
