@@ -5,7 +5,7 @@
 use attune::arch::{Arch, ControlLaw};
 use attune::spec::{Model, Requirement};
 use attune::tuning::robust::{tune_robust, Family};
-use attune::tuning::{TuneOptions, DEFAULT_PADE};
+use attune::tuning::{Loop, Setup, TuneOptions, DEFAULT_PADE};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
@@ -22,12 +22,7 @@ fn bench_robust(c: &mut Criterion) {
         let family = Family {
             bases: &bases,
             ranges: unc.ranges(),
-            law: ControlLaw::new(arch),
-            ws: r.ws,
-            wr: r.wr,
-            pade: DEFAULT_PADE,
-            extra_delay: 0.0,
-            sampling: None,
+            setup: Setup::new(bases[0].1.clone(), Loop::Paper(ControlLaw::new(arch)), r.ws, r.wr, DEFAULT_PADE),
         };
         g.bench_function(format!("{}_{req}_9_members", arch.name()), |b| {
             b.iter(|| black_box(tune_robust(&family, &TuneOptions::default()).unwrap().worst_js))

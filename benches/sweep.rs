@@ -18,13 +18,7 @@ fn bench_sweep(c: &mut Criterion) {
         cases(&[Arch::Cascade], &[parse_fix_set("none").unwrap()], &[Requirement::builtin("lbw").unwrap()], &grid)
             .unwrap();
     assert_eq!(all.len(), 40);
-    let opts = SweepOptions {
-        tune: TuneOptions::default(),
-        pade: DEFAULT_PADE,
-        deriv_filter: None,
-        elements: None,
-        sampled: None,
-    };
+    let opts = SweepOptions { tune: TuneOptions::default(), pade: DEFAULT_PADE, deriv_filter: None, autopilot: None };
     let mut g = c.benchmark_group("sweep");
     g.sample_size(10);
     for threads in [1, 2] {

@@ -27,7 +27,8 @@
 //! * [`sim`]: simulation on SO(3),
 //! * [`spec`]: the TOML documents (models, requirements, gains), converted into domain types
 //!   (`tuning` still takes `spec::Uncertainty` from it),
-//! * [`sweep`], [`plot`]: batch runs and figures.
+//! * [`sweep`], [`plot`], [`export`]: batch runs, figures, and a design as an autopilot's
+//!   parameters checked as it will fly.
 //!
 //! ```
 //! use attune::lti::TransferFunction;
@@ -42,6 +43,7 @@ pub mod arch;
 pub mod autopilot;
 pub mod axis;
 pub mod error;
+pub mod export;
 pub mod ident;
 pub mod linalg;
 pub mod loops;

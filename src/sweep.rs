@@ -9,8 +9,9 @@
 
 use crate::arch::Arch;
 use crate::error::SpecError;
+use crate::loops::AxisPlant;
 use crate::spec::{Requirement, SensitivitySpec};
-use crate::tuning::{requested_bandwidth, AxisPlant, Problem, TuneOptions};
+use crate::tuning::{requested_bandwidth, TuneOptions};
 use serde::{Deserialize, Serialize};
 
 /// One grid axis: a requirement key and its values.
@@ -257,19 +258,19 @@ pub struct SweepOptions {
     pub tune: TuneOptions,
     /// Padé order.
     pub pade: usize,
-    /// Derivative filter (cascade).
+    /// Derivative filter of the paper's cascade.
     pub deriv_filter: Option<f64>,
-    /// An autopilot's loop elements (cascade cases only; needs `deriv_filter`).
-    pub elements: Option<crate::arch::LoopElements>,
-    /// The autopilot's sampled loop, which every case's verdict is checked in.
-    pub sampled: Option<crate::tuning::SampledCheck>,
+    /// An autopilot's loop, which every (cascade) case is tuned and checked in instead of the
+    /// paper's.
+    pub autopilot: Option<crate::tuning::AutopilotLoop>,
 }
 
 fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
-/// Tunes one case. Failures become rows with `status = "error"`.
+/// Tunes one case on the model's `plant` (its own delay only: an autopilot's is added by
+/// [`crate::tuning::Setup`]). Failures become rows with `status = "error"`.
 pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
     let t0 = std::time::Instant::now();
     let r = &case.requirement;
@@ -296,22 +297,17 @@ pub fn run_case(plant: &AxisPlant, case: &Case, opts: &SweepOptions) -> Row {
         status: "error".into(),
         ..Row::default()
     };
-    let law = match crate::arch::ControlLaw::new(case.arch)
-        .with_deriv_filter(if case.arch == Arch::Cascade { opts.deriv_filter } else { None })
-        .and_then(|l| match opts.elements {
-            Some(e) => l.with_elements(e),
-            None => Ok(l),
-        }) {
-        Ok(l) => l,
-        Err(e) => {
-            row.message = e.to_string();
-            return row;
+    let loop_ = match &opts.autopilot {
+        Some(a) => Ok(crate::tuning::Loop::Autopilot(a.clone())),
+        None => {
+            crate::tuning::Loop::paper(case.arch, if case.arch == Arch::Cascade { opts.deriv_filter } else { None })
         }
     };
-    let problem = match Problem::new(plant.clone(), law, r.ws, r.wr, opts.pade)
-        .and_then(|p| p.with_disk_margin(r.disk_alpha_min))
-        .and_then(|p| p.with_sampling(opts.sampled.clone()))
-    {
+    let problem = match loop_.and_then(|l| {
+        let mut setup = crate::tuning::Setup::new(plant.clone(), l, r.ws, r.wr, opts.pade);
+        setup.disk_alpha_min = r.disk_alpha_min;
+        setup.problem()
+    }) {
         Ok(p) => p,
         Err(e) => {
             row.message = e.to_string();

@@ -29,6 +29,7 @@ pub mod hamiltonian;
 pub mod hess_solve;
 pub mod hessenberg;
 pub mod hqr;
+pub mod qp;
 
 pub use balance::balance_scaling;
 pub use eig::{eigenvalues, eigenvalues_with};

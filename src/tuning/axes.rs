@@ -6,8 +6,8 @@
 //! `K_R1 = K̃_R2 + K̃_R3 − K̃_R1` and cyclically. `K_R` must be positive definite, i.e. each
 //! `K̃_Ri` below the sum of the other two.
 
-use super::qp::solve_qp;
 use crate::error::{Error, Result};
+use crate::linalg::qp::solve_qp;
 use nalgebra::{DMatrix, DVector};
 
 /// `K̃_R` from the diagonal `K_R` (eq 25).

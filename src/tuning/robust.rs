@@ -15,13 +15,15 @@
 //! synthesis family (by more than [`RECHECK_TOL`]) joins the family and the tuning is
 //! repeated, at most [`MAX_ROUNDS`] times.
 
+use super::analysis::analyze;
 use super::problem::Problem;
-use super::tune::FEAS_TOL;
-use super::tune::{analyze, multistart, Outcome, TuneOptions};
+use super::tune::{multistart, TuneOptions};
+use super::verdict::{Outcome, FEAS_TOL};
 use super::worst_case::{member_figures, search, RangeSearch};
-use super::{AxisPlant, Termination};
-use crate::arch::{ControlLaw, Gains};
+use super::{Setup, Termination};
+use crate::arch::Gains;
 use crate::error::{Error, Result};
+use crate::loops::AxisPlant;
 use crate::weights::Weight;
 use rayon::prelude::*;
 
@@ -110,25 +112,16 @@ pub fn member_label(b: usize, name: &str, gain: f64, delay: Option<f64>, unc: &R
     parts.join(", ")
 }
 
-/// A family ready to tune: the base plants and the law and weights shared by the members.
+/// A family ready to tune: the base plants, and the loop and weights shared by the members.
 #[derive(Clone, Debug)]
 pub struct Family<'a> {
     /// Base plants (0: the nominal model) and their names.
     pub bases: &'a [(String, AxisPlant)],
     /// The ranges sampled around every base plant.
     pub ranges: Ranges,
-    /// The law.
-    pub law: ControlLaw,
-    /// Sensitivity weight.
-    pub ws: Weight,
-    /// Control-sensitivity weight.
-    pub wr: Weight,
-    /// Padé order.
-    pub pade: usize,
-    /// A delay added to every member after its own (an autopilot's sampling), in seconds.
-    pub extra_delay: f64,
-    /// How the autopilot samples the loop: every member is also checked as sampled.
-    pub sampling: Option<crate::loops::sampled::Sampling>,
+    /// The loop, weights and Padé order of every member (its plant is the nominal model's;
+    /// each member's problem is built from it with the member's plant).
+    pub setup: Setup,
 }
 
 impl Family<'_> {
@@ -136,18 +129,12 @@ impl Family<'_> {
         self.bases.iter().map(|b| b.0.clone()).collect()
     }
 
-    /// The problem of one member.
+    /// The problem of one member: its plant in the family's loop ([`Setup::problem`]).
     pub fn problem(&self, m: &MemberSpec) -> Result<Problem> {
         let (_, base) =
             self.bases.get(m.base).ok_or_else(|| Error::InvalidArgument(format!("no base plant {}", m.base)))?;
         let plant = if m.gain == 1.0 && m.delay.is_none() { base.clone() } else { base.perturbed(m.gain, m.delay)? };
-        let check = self
-            .sampling
-            .as_ref()
-            .filter(|_| !plant.is_measured())
-            .map(|s| super::SampledCheck { plant: plant.clone(), sampling: s.clone() });
-        Problem::new(plant.with_extra_delay(self.extra_delay)?, self.law, self.ws, self.wr, self.pade)?
-            .with_sampling(check)
+        self.setup.with_plant(plant).problem()
     }
 
     /// The synthesis members (`samples` per range).
@@ -389,7 +376,7 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
         let ms = multistart(&problems, opts)?;
         evaluations += ms.evaluations;
         let best = &ms.starts[ms.best];
-        let gains = Gains::new(family.law.arch, best.result.gains)?;
+        let gains = Gains::new(family.setup.loop_.law().arch, best.result.gains)?;
         // The range search where the grid holds J_R <= 1 (where it does not, the design is re-tuned
         // or fails on the grid alone).
         let (check, dense, norms) = dense_check_if(judge, &gains, |c| c.worst_jr <= 1.0 + FEAS_TOL)?;
@@ -431,16 +418,18 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
             let pade_jr = parts.pade.map_or(f64::INFINITY, |v| v.1);
             let exact = parts.exact.1;
             let continuous = pade_jr.max(exact);
-            if exact > pade_jr * (1.0 + FEAS_TOL) && exact > 1.0 + FEAS_TOL && synth.pade < crate::lti::pade::MAX_ORDER
+            if exact > pade_jr * (1.0 + FEAS_TOL)
+                && exact > 1.0 + FEAS_TOL
+                && synth.setup.pade < crate::lti::pade::MAX_ORDER
             {
-                synth.pade = (synth.pade + 2).min(crate::lti::pade::MAX_ORDER);
+                synth.setup.pade = (synth.setup.pade + 2).min(crate::lti::pade::MAX_ORDER);
                 continue;
             }
             if let Some(f) =
                 parts.sampled.filter(|f| f.stable && f.jr > continuous && parts.pade.is_some() && continuous > 0.0)
             {
                 wr_factor = (wr_factor * 1.001).max(wr_factor * f.jr / continuous * 1.002);
-                synth.wr = crate::weights::Weight::new(family.wr.k * wr_factor, family.wr.p, family.wr.z)?;
+                synth.setup.wr = Weight::new(family.setup.wr.k * wr_factor, family.setup.wr.p, family.setup.wr.z)?;
                 continue;
             }
         }
@@ -465,7 +454,7 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
                 iterations: best.result.iterations,
                 evaluations,
                 termination: best.result.termination,
-                pade: synth.pade,
+                pade: synth.setup.pade,
                 wr_factor,
             });
         }

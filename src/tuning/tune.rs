@@ -1,13 +1,15 @@
-//! Multi-start synthesis and the analysis of a gain set.
+//! The multi-start driver: starts spread around the heuristic design ([`super::start`]), run
+//! in lockstep with duplicates pruned, the best feasible one analysed ([`super::analysis`]);
+//! and [`tune_exact_delay`], which makes the result feasible on the delay and the loop that fly.
 
+use super::analysis::{analyze, Analysis};
 use super::optimizer::{LocalResult, LocalRun, SqpOptions, Termination};
 use super::param::{Param, DEFAULT_BOUNDS};
 use super::problem::Problem;
-use crate::arch::{Arch, Gains};
+use super::start::nominal_gains;
+use super::verdict::{Outcome, FEAS_TOL};
+use crate::arch::Gains;
 use crate::error::{Error, Result};
-use crate::linalg::C64;
-use crate::loops::sampled::SampledFigures;
-use crate::metrics::{metrics, Metrics, PoleInfo};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
@@ -58,109 +60,13 @@ pub struct StartSummary {
     pub duplicate_of: Option<usize>,
 }
 
-/// The evaluation of one gain set on one problem.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Analysis {
-    /// The gains.
-    pub gains: Gains,
-    /// Certified `J_S` on the rational (Padé) model; `∞` if unstable.
-    pub js: f64,
-    /// Certified `J_R` on the rational model.
-    pub jr: f64,
-    /// Peak frequency of `J_S` (rad/s; `None`: ω → ∞).
-    pub js_peak_rad_s: Option<f64>,
-    /// Peak frequency of `J_R`.
-    pub jr_peak_rad_s: Option<f64>,
-    /// `J_S` with the exact delay on a dense grid.
-    pub js_exact: f64,
-    /// `J_R` with the exact delay on a dense grid.
-    pub jr_exact: f64,
-    /// Closed loop stable (rational model).
-    pub stable: bool,
-    /// The disk margin meets the requirement's `disk_alpha_min` (true without one).
-    pub disk_ok: bool,
-    /// Feasible ([`Analysis::feasible`]) and `J_S ≤ 1`.
-    pub met: bool,
-    /// Figures of merit (exact delay).
-    pub metrics: Metrics,
-    /// Closed-loop poles (rational model).
-    pub poles: Vec<PoleInfo>,
-    /// When not stable only because a pole lies on the imaginary axis to within the numerical
-    /// resolution of the eigenvalues (stability undecided in double precision, so not
-    /// certified): that pole. `None` when stable, or when a pole is certainly unstable.
-    pub axis_pole: Option<C64>,
-    /// The loop as the autopilot samples it ([`Problem::sampled`]), when the problem has one and
-    /// the continuous loop is stable.
-    pub sampled: Option<SampledFigures>,
-}
-
-/// What a design amounts to, in one word: the classification every report and exit status
-/// is made from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Outcome {
-    /// Feasible and `J_S ≤ 1`.
-    Met,
-    /// Feasible, but `J_S > 1`.
-    NotMet,
-    /// Stable, but a constraint is violated (`J_R > 1` on the Padé model or the exact delay, or
-    /// the disk margin below the requirement's).
-    Infeasible,
-    /// The closed loop is not stable (or, on measured data, not verified stable).
-    Unstable,
-}
-
-impl Analysis {
-    /// The design's [`Outcome`].
-    pub fn outcome(&self) -> Outcome {
-        if !self.stable || self.sampled.is_some_and(|f| !f.stable) {
-            Outcome::Unstable
-        } else if !self.feasible() {
-            Outcome::Infeasible
-        } else if self.js <= 1.0 {
-            Outcome::Met
-        } else {
-            Outcome::NotMet
-        }
-    }
-
-    /// The integral gain behind an [`Analysis::axis_pole`] at the origin: a positive integral
-    /// gain so small that its closed-loop pole (about `−ki·c` for a loop constant `c`) is
-    /// below what the eigenvalues resolve next to the loop's other poles. Its name and value.
-    pub fn weak_integrator(&self) -> Option<(&'static str, f64)> {
-        let p = self.axis_pole?;
-        // On the axis and at the origin (not an oscillation on the axis).
-        if p.im.abs() > 1e-6 {
-            return None;
-        }
-        let names = self.gains.arch.gain_names();
-        (0..4)
-            .filter(|&i| matches!(names[i], "ki" | "kwi") && self.gains.values[i] > 0.0)
-            .map(|i| (names[i], self.gains.values[i]))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-    }
-
-    /// Stable, `J_R ≤ 1 + FEAS_TOL` on the Padé model, with the exact delay and in the loop as
-    /// the autopilot samples it, and the disk margin (when required) kept: a design that may fly.
-    pub fn feasible(&self) -> bool {
-        self.stable
-            && self.jr <= 1.0 + FEAS_TOL
-            && (!self.jr_exact.is_finite() || self.jr_exact <= 1.0 + FEAS_TOL)
-            && self.disk_ok
-            && self.sampled_ok()
-    }
-
-    /// The loop as sampled (when checked) is stable with `J_R ≤ 1 + FEAS_TOL`.
-    pub fn sampled_ok(&self) -> bool {
-        self.sampled.is_none_or(|f| f.stable && f.jr <= 1.0 + FEAS_TOL)
-    }
-}
-
 /// The outcome of [`tune`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct TuneResult {
     /// The best feasible design (or, when none is, the least infeasible one).
     pub analysis: Analysis,
-    /// A feasible (stable, `J_R ≤ 1 + 1e-6`) design was found.
+    /// A feasible design was found (the search's, and for [`tune_exact_delay`] also the
+    /// verdict's: [`Analysis::feasible`]).
     pub feasible: bool,
     /// Iterations of the winning start.
     pub iterations: usize,
@@ -191,47 +97,6 @@ impl TuneResult {
     }
 }
 
-/// Frequency where `|W_S⁻¹(jω)| = −3 dB`, the bandwidth a requirement asks for.
-pub fn requested_bandwidth(problem: &Problem) -> f64 {
-    let target = crate::weights::db_to_mag(-3.0);
-    let f = |w: f64| 1.0 / problem.ws.mag(w) - target;
-    let (mut a, mut b) = (problem.ws.p.min(problem.ws.z) * 1e-3, problem.ws.p.max(problem.ws.z) * 1e3);
-    if f(a) * f(b) > 0.0 {
-        return problem.ws.z;
-    }
-    for _ in 0..200 {
-        let m = (a * b).sqrt();
-        if f(m) * f(a) > 0.0 {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
-    (a * b).sqrt()
-}
-
-/// A heuristic first design: outer bandwidth near the requested ω_DRB, rate loop four times
-/// faster, integral actions an octave below their loops.
-pub fn nominal_gains(problem: &Problem) -> [f64; 4] {
-    heuristic_gains(problem, requested_bandwidth(problem), 4.0)
-}
-
-/// The heuristic design of [`nominal_gains`] for an outer bandwidth `wb` (rad/s) and a rate
-/// loop `ratio` times faster; the stability phase on measured data searches over both.
-pub fn heuristic_gains(problem: &Problem, wb: f64, ratio: f64) -> [f64; 4] {
-    let kr = 1.5 * wb;
-    let wi = ratio * kr;
-    let g = problem.plant.rate_response(wi).norm().max(1e-300);
-    let kq = 0.7 / g;
-    match problem.law.arch {
-        Arch::Cascade => [kq, kq * kr / 2.0, 0.2 * kq / wi, kr],
-        Arch::Pi => {
-            let ki = wb / 2.0;
-            [kq * kr, kq, ki, kq * wi / (5.0 * ki)]
-        }
-    }
-}
-
 /// Two starts closer than this in every log gain (about 5 %) are heading for the same minimum.
 const DUPLICATE_RADIUS: f64 = 0.05;
 
@@ -255,62 +120,6 @@ fn prune_duplicates(runs: &mut [LocalRun], duplicate_of: &mut [Option<usize>]) {
     }
 }
 
-/// Evaluates a gain set: certified norms, exact-delay norms, metrics and poles.
-pub fn analyze(problem: &Problem, gains: &Gains) -> Result<Analysis> {
-    if gains.arch != problem.law.arch {
-        return Err(Error::InvalidArgument(format!(
-            "gains are for the {} law, the problem is for the {} law",
-            gains.arch.name(),
-            problem.law.arch.name()
-        )));
-    }
-    let g = gains.values;
-    let n = problem.norms(&g, &[], &[])?;
-    let stable = n.stable;
-    let (js_exact, jr_exact) = if stable { problem.exact_norms(&g)? } else { (f64::INFINITY, f64::INFINITY) };
-    let (lo, hi) = problem.metric_range();
-    let m = metrics(&problem.plant, &problem.law, &g, lo, hi)?;
-    let m = if stable { m } else { m.for_unstable_loop() };
-    // The disk margin on the exact delay, against the requirement.
-    let disk_ok = problem.disk_alpha_min.is_none_or(|a| m.disk_alpha.is_some_and(|d| d >= a * (1.0 - FEAS_TOL)));
-    // The loop's own poles (not those of the weighted channel, whose weight poles depend on the
-    // requirement).
-    let loop_poles = problem.loop_poles(&g)?;
-    let mut poles: Vec<PoleInfo> = loop_poles.iter().map(|&p: &C64| PoleInfo::new(p)).collect();
-    poles.sort_by(|a, b| a.omega_n.partial_cmp(&b.omega_n).unwrap_or(std::cmp::Ordering::Equal));
-    let (js, jr) = (n.js.value, n.jr.value);
-    let sampled = match &problem.sampled {
-        Some(c) if stable => Some(c.sampling.evaluate(&c.plant, &g, &problem.ws, &problem.wr)?),
-        _ => None,
-    };
-    let sampled_ok = sampled.is_none_or(|f| f.stable && f.jr <= 1.0 + FEAS_TOL);
-    Ok(Analysis {
-        gains: *gains,
-        js,
-        jr,
-        js_peak_rad_s: n.js.peak_rad_s,
-        jr_peak_rad_s: n.jr.peak_rad_s,
-        js_exact,
-        jr_exact,
-        stable,
-        // Met on the delay that flies as well as on its Padé model.
-        met: stable
-            && jr <= 1.0 + FEAS_TOL
-            && (!jr_exact.is_finite() || jr_exact <= 1.0 + FEAS_TOL)
-            && disk_ok
-            && sampled_ok
-            && js <= 1.0,
-        disk_ok,
-        metrics: m,
-        poles,
-        axis_pole: n.axis_pole,
-        sampled,
-    })
-}
-
-/// The feasibility tolerance on `J_R`: a design is feasible when `J_R ≤ 1 + FEAS_TOL`.
-pub const FEAS_TOL: f64 = 1e-6;
-
 /// [`tune`], made feasible on the delay that flies. While the design's `J_R` with the exact
 /// delay exceeds `1 + FEAS_TOL` although it meets the constraint on its Padé model, the Padé
 /// order is raised by two (up to 10) and the tuning repeated: the synthesis model then holds
@@ -320,9 +129,7 @@ pub const FEAS_TOL: f64 = 1e-6;
 pub fn tune_exact_delay(problem: &Problem, opts: &TuneOptions) -> Result<(Option<Problem>, TuneResult)> {
     let mut res = tune(problem, opts)?;
     let mut used: Option<Problem> = None;
-    let exact_ok = |r: &TuneResult| {
-        (!r.analysis.jr_exact.is_finite() || r.analysis.jr_exact <= 1.0 + FEAS_TOL) && r.analysis.disk_ok
-    };
+    let exact_ok = |r: &TuneResult| r.analysis.exact_delay_ok() && r.analysis.disk_ok;
     while res.feasible && !exact_ok(&res) && problem.plant.delay() > 0.0 {
         let q = used.as_ref().map_or(problem.pade, |p| p.pade);
         if q >= crate::lti::pade::MAX_ORDER {
@@ -351,9 +158,8 @@ pub fn tune_exact_delay(problem: &Problem, opts: &TuneOptions) -> Result<(Option
         r.wr_factor = factor;
         res = r;
     }
-    if !exact_ok(&res) || !res.analysis.sampled_ok() {
-        res.feasible = false;
-    }
+    // Feasible as the verdict has it: on the exact delay and as sampled too.
+    res.feasible &= res.analysis.feasible();
     Ok((used, res))
 }
 

@@ -220,6 +220,6 @@ pub fn search(family: &Family, gains: &Gains, seeds: &[MemberSpec], grid_points:
         worst_jr_spec: found[j].0.clone(),
         worst_jr_member: found[j].0.label.clone(),
         all_stable: found.iter().all(|f| f.1 .0.is_finite() && f.1 .1.is_finite()),
-        sampled: family.sampling.is_some(),
+        sampled: family.setup.loop_.autopilot().is_some(),
     }))
 }

@@ -5,9 +5,9 @@ use crate::common;
 
 use attune::autopilot::{Included, Profile, ProfileSpec};
 use attune::linalg::C64;
+use attune::loops::AxisPlant;
 use attune::lti::TransferFunction;
 use attune::spec::Axis;
-use attune::tuning::AxisPlant;
 use common::{tune, tune_json};
 use predicates::prelude::*;
 
@@ -281,7 +281,8 @@ fn out_of_range_values_are_clamped_and_the_clamped_design_is_reported_as_it_flie
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("MC_PITCHRATE_P 1.2 clamped to 0.6"), "{err}");
-    assert!(err.contains("not writing") && err.contains("unstable"), "{err}");
+    // The reason is the report's status text (the one verdict): "UNSTABLE".
+    assert!(err.contains("not writing") && err.contains("pitch: UNSTABLE"), "{err}");
     assert_eq!(out.status.code(), Some(3));
     assert!(!g.exists());
     // With --force it is written, and says UNSAFE first.

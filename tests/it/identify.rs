@@ -6,9 +6,10 @@ use crate::common;
 use attune::arch::{Arch, ControlLaw, Gains};
 use attune::ident::{frequency_response, identify, uniform, IdentifyOptions, Method, SpectraOptions};
 use attune::linalg::C64;
+use attune::loops::AxisPlant;
 use attune::lti::TransferFunction;
 use attune::spec::Requirement;
-use attune::tuning::{analyze, tune, AxisPlant, Problem, TuneOptions};
+use attune::tuning::{analyze, tune, Problem, TuneOptions};
 use common::flight::Flight;
 use common::tune_json;
 

@@ -13,7 +13,7 @@ const LAYERS: &[&[&str]] = &[
     &["arch", "weights", "loops", "axis"],
     &["metrics", "response", "tuning", "sim", "ident", "autopilot"],
     &["spec"],
-    &["sweep", "plot"],
+    &["sweep", "plot", "export"],
 ];
 
 fn layer(module: &str) -> Option<usize> {

@@ -6,8 +6,8 @@
 use crate::common::tune_json;
 use attune::autopilot::{Included, LoopModel, Profile, ProfileSpec};
 use attune::linalg::C64;
+use attune::loops::AxisPlant;
 use attune::spec::{Axis, Model};
-use attune::tuning::AxisPlant;
 use attune::weights::Weight;
 use std::f64::consts::PI;
 

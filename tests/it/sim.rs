@@ -3,12 +3,12 @@
 //! claims of the paper's §VIII on the reference model.
 
 use attune::arch::{Arch, ControlLaw};
+use attune::loops::AxisPlant;
 use attune::lti::sim::{reference_filter, step};
 use attune::lti::TransferFunction;
 use attune::response::filtered_step;
 use attune::sim::{simulate, AxisModel, LawGains, Scenario, SimOptions, SimResult};
 use attune::spec::Model;
-use attune::tuning::AxisPlant;
 
 fn pitch() -> (AxisPlant, [AxisModel; 3]) {
     let m = Model::parse(&std::fs::read_to_string("data/pitch.toml").unwrap()).unwrap();

@@ -165,6 +165,11 @@ impl Config {
 }
 
 impl Applied {
+    /// The profile's loop, as the library's setup takes it.
+    pub fn autopilot_loop(&self) -> Result<attune::tuning::AutopilotLoop> {
+        attune::tuning::AutopilotLoop::new(&self.lm).with_context(|| bad("--autopilot"))
+    }
+
     /// Narrows the default search bounds of the gains the user did not bound or fix to the
     /// autopilot's documented ranges, so that an export does not have to clamp.
     pub fn bound_gains(&mut self, bounds: &mut [(f64, f64); 4], fixed: &[Option<f64>; 4], nm_per_unit: f64) {

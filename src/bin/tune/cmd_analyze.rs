@@ -8,7 +8,7 @@ use crate::output::Output;
 use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, ReportSet, Search};
 use crate::robust::{load_family, LoadedFamily};
-use crate::setup::{build_problem, load_plant, load_requirement, Loaded};
+use crate::setup::{load_plant, load_requirement, setup_of, Loaded};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
@@ -51,7 +51,9 @@ pub fn load_gains(
 pub struct Entry {
     pub label: String,
     pub gains: attune::arch::Gains,
-    /// Its problem: the model's loop with the entry's derivative filter.
+    /// The model's loop with the entry's derivative filter.
+    pub setup: attune::tuning::Setup,
+    /// Its problem.
     pub problem: Problem,
 }
 
@@ -214,8 +216,9 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
             None if pargs.lp.deriv_filter.is_none() => pargs.lp.deriv_filter = filter,
             None => {}
         }
-        let problem = build_problem(&loaded.plant, gains.arch, &pargs, &req, &model_path, applied.as_ref())?;
-        entries.push(Entry { label, gains, problem });
+        let setup = setup_of(&loaded.plant, gains.arch, &pargs, &req, applied.as_ref())?;
+        let problem = setup.problem().with_context(|| bad(model_path.display()))?;
+        entries.push(Entry { label, gains, setup, problem });
     }
     Ok(Config { model_path, plants, applied, entries, req, out, targets, plot })
 }

@@ -103,11 +103,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec()).with_context(|| bad(p.display()))?;
         let mut delay = g.delay();
         if let Some((ap, _, inc)) = applied.last() {
-            // The simulated controller holds its output for a whole sample, as the autopilot
-            // does; the computation delay is the plant's. A model whose delay already holds the
-            // hold gives half a sample back.
-            let hold = 0.5 / ap.lm.rate_hz;
-            delay = if inc.sampling { (delay - hold).max(0.0) } else { delay + (ap.lm.extra_delay - hold).max(0.0) };
+            delay = ap.autopilot_loop()?.simulation_delay(delay, inc.sampling);
         }
         models.push(AxisModel { rate, delay });
     }

@@ -130,7 +130,7 @@ pub struct Config {
     prov: Provenance,
     /// The results file exists and its provenance matches: append to it.
     resume: bool,
-    plant: attune::tuning::AxisPlant,
+    plant: attune::loops::AxisPlant,
     opts: SweepOptions,
     threads: usize,
     plot: Option<PathBuf>,
@@ -187,7 +187,7 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
         return Err(bad_input(format!("--starts must be >= 1 and --pade in 1..={max}")));
     }
     // Checked here, not per case (every row once read `error` for a bad N).
-    crate::setup::paper_law(Arch::Cascade, a.lp.deriv_filter)?;
+    attune::tuning::Loop::paper(Arch::Cascade, a.lp.deriv_filter).with_context(|| bad("--deriv-filter"))?;
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
         SweepFormat::Jsonl
     } else {
@@ -266,20 +266,19 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
         }
     }
     let mut tune = TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() };
-    let (plant, deriv_filter, elements) = match applied.as_mut() {
+    let autopilot = match applied.as_mut() {
         Some(ap) => {
             ap.refuse_gain_overrides("tuned")?;
             ap.bound_gains(&mut tune.bounds, &[None; 4], crate::emit::torque_scale(loaded.model.input).unwrap_or(1.0));
             for n in ap.notes() {
                 eprintln!("autopilot: {n}");
             }
-            let plant = loaded.plant.with_extra_delay(ap.lm.extra_delay).with_context(|| bad(a.model.display()))?;
-            (plant, Some(ap.lm.deriv_filter), Some(ap.lm.elements))
+            Some(ap.autopilot_loop()?)
         }
-        None => (loaded.plant.clone(), a.lp.deriv_filter, None),
+        None => None,
     };
-    let sampled = applied.as_ref().and_then(|ap| crate::setup::sampled_check(&loaded.plant, ap));
-    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter, elements, sampled };
+    let plant = loaded.plant.clone();
+    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter: a.lp.deriv_filter, autopilot };
     let threads = a.threads.unwrap_or(0);
     Ok(Config {
         cases: all,

@@ -10,8 +10,9 @@ use anyhow::Result;
 use attune::arch::{Arch, Gains};
 use attune::autopilot::params::{ardupilot_file, format_value, px4_shell, qgc_file};
 use attune::autopilot::{range_text, Autopilot};
+use attune::export::Unsafe;
 use attune::spec::{Axis, InputKind};
-use attune::tuning::{analyze, Analysis, Outcome, Problem};
+use attune::tuning::{Analysis, Problem};
 use std::path::PathBuf;
 
 /// One requested file.
@@ -169,9 +170,9 @@ pub fn write(
     let mut clamps = Vec::new();
     for a in axes {
         let scale = torque_scale(a.input).map_err(anyhow::Error::msg).with_context(|| bad("--emit"))?;
-        let ex = a.applied.profile.export(&a.gains, scale).with_context(|| bad("--emit"))?;
-        let flown = analyze(a.problem, &ex.flown).with_context(|| failed("--emit"))?;
-        for p in ex.params.iter().filter(|p| p.clamped_from.is_some()) {
+        let c = attune::export::check(&a.applied.profile, &a.gains, scale, a.problem, a.family)
+            .with_context(|| failed("--emit"))?;
+        for p in c.params.iter().filter(|p| p.clamped_from.is_some()) {
             clamps.push(format!(
                 "{} {} clamped to {} (documented range {})",
                 p.name,
@@ -180,8 +181,8 @@ pub fn write(
                 range_text(p.range)
             ));
         }
-        if ex.clamped() {
-            let tuned = analyze(a.problem, &a.gains).with_context(|| failed("--emit"))?;
+        let flown = &c.flown;
+        if let Some(tuned) = &c.tuned {
             notes.push(format!(
                 "{}: as it will fly (clamped): J_S {} -> {}, J_R {} -> {}{}",
                 a.axis.name(),
@@ -192,42 +193,30 @@ pub fn write(
                 if flown.stable { "" } else { " (UNSTABLE)" }
             ));
         }
-        if !matches!(flown.outcome(), Outcome::Met | Outcome::NotMet) {
-            unsafe_why.push(format!("{}: {}", a.axis.name(), why(&flown)));
+        for u in &c.unsafe_reasons {
+            let why = match u {
+                Unsafe::Flown(v) => crate::report::cause_text(&v.cause, flown, a.problem),
+                Unsafe::MemberUnstable { members } => {
+                    format!("as it will fly, a member of the family is unstable ({members} members checked)")
+                }
+                Unsafe::MemberJr { member, jr, members } => {
+                    format!("as it will fly, member {member} has J_R = {} > 1 ({members} members checked)", num(*jr, 9))
+                }
+            };
+            unsafe_why.push(format!("{}: {why}", a.axis.name()));
         }
-        // A robust design is safe as it will fly only if every member is: the clamped gains are
-        // re-checked on the family's dense grid (corners included), not on the nominal alone.
-        if let Some(fam) = a.family {
-            let (check, _, _) =
-                attune::tuning::robust::dense_check(fam, &ex.flown).with_context(|| failed("--emit"))?;
-            if !check.all_stable {
-                unsafe_why.push(format!(
-                    "{}: as it will fly, a member of the family is unstable ({} members checked)",
-                    a.axis.name(),
-                    check.members
-                ));
-            } else if check.worst_jr > 1.0 + attune::tuning::tune::FEAS_TOL {
-                unsafe_why.push(format!(
-                    "{}: as it will fly, member {} has J_R = {} > 1 ({} members checked)",
-                    a.axis.name(),
-                    check.worst_jr_member,
-                    num(check.worst_jr, 9),
-                    check.members
-                ));
-            }
-            if ex.clamped() {
-                notes.push(format!(
-                    "{}: as it will fly (clamped), over the family's {} members: worst J_S {}, worst J_R {}",
-                    a.axis.name(),
-                    check.members,
-                    num(check.worst_js, 5),
-                    num(check.worst_jr, 5)
-                ));
-            }
+        if let (Some(check), Some(_)) = (&c.family, &c.tuned) {
+            notes.push(format!(
+                "{}: as it will fly (clamped), over the family's {} members: worst J_S {}, worst J_R {}",
+                a.axis.name(),
+                check.members,
+                num(check.worst_js, 5),
+                num(check.worst_jr, 5)
+            ));
         }
-        lines.push(figures(a.axis, &flown));
+        lines.push(figures(a.axis, flown));
         let vehicle = a.applied.vehicle.as_ref();
-        for p in ex.params {
+        for p in c.params {
             let same =
                 vehicle.and_then(|v| v.get(&p.name)).is_some_and(|&old| format_value(old) == format_value(p.value));
             if !same && !params.iter().any(|(n, _)| *n == p.name) {
@@ -288,21 +277,6 @@ pub fn write(
         notes.push("error: the files above are UNSAFE to fly and were written only because of --force (exit 3)".into());
     }
     Ok(Written { notes, refused, forced })
-}
-
-fn why(a: &Analysis) -> String {
-    match (a.outcome(), a.sampled) {
-        (Outcome::Unstable, Some(f)) if a.stable && !f.stable => format!(
-            "the loop is unstable as the autopilot samples it (spectral radius {} at {} rad/s)",
-            num(f.spectral_radius, 6),
-            num(f.radius_rad_s, 4)
-        ),
-        (Outcome::Unstable, _) => "the loop is unstable".into(),
-        (_, Some(f)) if f.jr > 1.0 + attune::tuning::tune::FEAS_TOL => {
-            format!("J_R = {} > 1 as the autopilot samples the loop ({} continuous)", num(f.jr, 6), num(a.jr, 6))
-        }
-        _ => format!("J_R = {} > 1 (exact delay {})", num(a.jr, 6), num(a.jr_exact, 6)),
-    }
 }
 
 /// One header line with the design's figures as it will fly.

@@ -4,11 +4,11 @@ use crate::exit::{bad_input, failed};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::{ControlLaw, Gains};
+use attune::loops::AxisPlant;
 use attune::metrics::{metrics, Metrics};
 use attune::plot::{frequency, render_svg, time, Figure};
 use attune::response::{filtered_step, frequency_curves, FrequencyCurves, StepResponse};
 use attune::spec::Requirement;
-use attune::tuning::AxisPlant;
 use std::path::{Path, PathBuf};
 
 /// Options of the step figure (the reference filter of eq 49).

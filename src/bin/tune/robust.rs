@@ -2,21 +2,20 @@
 
 use crate::autopilot::Applied;
 use crate::cli::TuneArgs;
-use crate::exit::{bad_input, exit_of_outcome, worst, Exit};
+use crate::exit::{bad, bad_input, exit_of_outcome, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
-use crate::setup::{
-    build_problem, load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, Loaded,
-};
+use crate::setup::{load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, setup_of, Loaded};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Gains;
+use attune::loops::AxisPlant;
 use attune::spec::{Requirement, Uncertainty};
 use attune::tuning::robust::{
     dense_check, member_reports, robust_outcome, tune_robust, worst_of, DenseCheck, Family, MemberReport,
 };
 use attune::tuning::Outcome;
-use attune::tuning::{analyze, AxisPlant, Problem, TuneOptions};
+use attune::tuning::{analyze, Problem, Setup, TuneOptions};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -63,17 +62,8 @@ pub fn load_family(path: &Path) -> Result<LoadedFamily> {
     Ok(LoadedFamily { nominal, uncertainty, bases })
 }
 
-fn family<'a>(lf: &'a LoadedFamily, problem: &Problem, ap: Option<&Applied>) -> Family<'a> {
-    Family {
-        bases: &lf.bases,
-        ranges: lf.uncertainty.ranges(),
-        law: problem.law,
-        ws: problem.ws,
-        wr: problem.wr,
-        pade: problem.pade,
-        extra_delay: ap.map_or(0.0, |a| a.lm.extra_delay),
-        sampling: ap.map(|a| a.lm.sampling.clone()),
-    }
+fn family<'a>(lf: &'a LoadedFamily, setup: &Setup) -> Family<'a> {
+    Family { bases: &lf.bases, ranges: lf.uncertainty.ranges(), setup: setup.clone() }
 }
 
 fn describe(lf: &LoadedFamily, n_members: usize) -> String {
@@ -139,7 +129,7 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         if check.all_stable { "all stable" } else { "SOME UNSTABLE" }
     );
     if let Some(r) = &check.search {
-        let holds = r.all_stable && r.worst_jr <= 1.0 + attune::tuning::tune::FEAS_TOL;
+        let holds = r.all_stable && r.worst_jr <= 1.0 + attune::tuning::FEAS_TOL;
         text += &format!(
             "ranges     {}: worst J_S {} ({}), worst J_R {} ({}); by compass searches over the continuous ranges \
              from {} starts (every corner and the grid's worst points), {} evaluations; each figure the worst of the \
@@ -217,6 +207,7 @@ pub struct Config {
     req: Requirement,
     axis: Option<attune::spec::Axis>,
     applied: Option<Applied>,
+    setup: Setup,
     problem: Problem,
     opts: TuneOptions,
 }
@@ -244,7 +235,8 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
         Some(c) => Some(c.apply(axis, &lf.nominal.model, &path, false)?),
         None => None,
     };
-    let problem = build_problem(&lf.nominal.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
+    let setup = setup_of(&lf.nominal.plant, arch, &args.problem, &req, applied.as_ref())?;
+    let problem = setup.problem().with_context(|| bad(path.display()))?;
     let fixed = parse_fix(arch, &args.fix, axis)?;
     let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
     if let Some(ap) = applied.as_mut() {
@@ -264,14 +256,14 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
         crate::emit::exportable(arch, lf.nominal.model.input)
             .map_err(|e| bad_input(format!("--emit: {}: {e}", path.display())))?;
     }
-    Ok(Config { common, path, lf, req, axis, applied, problem, opts })
+    Ok(Config { common, path, lf, req, axis, applied, setup, problem, opts })
 }
 
 /// `tune --robust`: one gain set for the family.
 pub fn run(cfg: Config) -> Result<Exit> {
-    let Config { common, path, lf, req, axis, applied, problem, opts } = cfg;
+    let Config { common, path, lf, req, axis, applied, setup, problem, opts } = cfg;
     let path = path.as_path();
-    let fam = family(&lf, &problem, applied.as_ref());
+    let fam = family(&lf, &setup);
     let t0 = Instant::now();
     let res = tune_robust(&fam, &opts).with_context(|| path.display().to_string())?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -360,7 +352,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
         eprintln!("warning: {w}");
     }
     if let Some(plot) = &common.plot {
-        plot_members(plot, &lf, &problem, &res.gains, &res.members, &req, applied.as_ref())?;
+        plot_members(plot, &lf, &setup, &res.gains, &res.members, &req)?;
     }
     Ok(status)
 }
@@ -369,13 +361,12 @@ pub fn run(cfg: Config) -> Result<Exit> {
 fn plot_members(
     plot: &crate::plots::Plot,
     lf: &LoadedFamily,
-    problem: &Problem,
+    setup: &Setup,
     gains: &Gains,
     members: &[MemberReport],
     req: &Requirement,
-    ap: Option<&Applied>,
 ) -> Result<()> {
-    let fam = family(lf, problem, ap);
+    let fam = family(lf, setup);
     // Members the re-check added come from the dense sample.
     let mut specs = fam.synthesis_members();
     specs.extend(fam.check_members());
@@ -395,9 +386,9 @@ fn plot_members(
         .map(|(label, plant)| crate::plots::PlotDesign {
             label: label.clone(),
             plant,
-            law: problem.law,
+            law: setup.loop_.law(),
             gains: *gains,
-            pade: problem.pade,
+            pade: setup.pade,
         })
         .collect();
     plot.write(&designs, req, " (nominal and worst-case members)")
@@ -412,7 +403,7 @@ pub fn analyze_gains(cfg: &crate::cmd_analyze::Config, lf: &LoadedFamily) -> Res
     for e in &cfg.entries {
         let t0 = Instant::now();
         let a = analyze(&e.problem, &e.gains).with_context(|| model_str.clone())?;
-        let fam = family(lf, &e.problem, applied);
+        let fam = family(lf, &e.setup);
         let members = member_reports(&fam, &fam.synthesis_members(), &e.gains).with_context(|| model_str.clone())?;
         let (check, _, _) = dense_check(&fam, &e.gains).with_context(|| model_str.clone())?;
         let seconds = t0.elapsed().as_secs_f64();

@@ -6,10 +6,11 @@ use crate::io::read_text;
 use crate::models::load_model;
 use anyhow::Context as _;
 use anyhow::Result;
-use attune::arch::{Arch, ControlLaw};
+use attune::arch::Arch;
+use attune::loops::AxisPlant;
 use attune::spec::requirement::BUILTIN;
 use attune::spec::{parse_frd_csv, Dynamics, Model, Requirement};
-use attune::tuning::{AxisPlant, Problem, SampledCheck};
+use attune::tuning::{Loop, Problem, Setup};
 use std::path::{Path, PathBuf};
 
 /// Resolves `--req`: a shipped name, or a requirement file.
@@ -135,26 +136,10 @@ pub fn relative_to(base: &Path, file: &str) -> PathBuf {
     base.parent().map(|d| d.join(f)).unwrap_or_else(|| f.to_path_buf())
 }
 
-/// Builds the synthesis problem: the paper's loop, or the autopilot's when `ap` is given (its
-/// filters in the law, its sampling delay added to the plant).
-pub fn build_problem(
-    plant: &AxisPlant,
-    arch: Arch,
-    args: &ProblemArgs,
-    req: &Requirement,
-    model_path: &Path,
-    ap: Option<&crate::autopilot::Applied>,
-) -> Result<Problem> {
-    let max = attune::lti::pade::MAX_ORDER;
-    if !(1..=max).contains(&args.lp.pade) {
-        return Err(bad_input(format!("--pade: order {} is outside 1..={max}", args.lp.pade)));
-    }
-    let raw = plant;
-    let (law, plant) = match ap {
-        None => {
-            let law = paper_law(arch, args.lp.deriv_filter)?;
-            (law, plant.clone())
-        }
+/// The loop of a run: the paper's law, or the autopilot's loop when `ap` is given.
+pub fn loop_of(arch: Arch, args: &ProblemArgs, ap: Option<&crate::autopilot::Applied>) -> Result<Loop> {
+    match ap {
+        None => Loop::paper(arch, args.lp.deriv_filter).with_context(|| bad("--deriv-filter")),
         Some(ap) => {
             if arch != Arch::Cascade {
                 return Err(bad_input(format!(
@@ -163,26 +148,38 @@ pub fn build_problem(
                     ap.profile.spec.autopilot.display()
                 )));
             }
-            let law = ap.lm.law().with_context(|| bad("--autopilot"))?;
-            let plant = plant.with_extra_delay(ap.lm.extra_delay).with_context(|| bad(model_path.display()))?;
-            (law, plant)
+            Ok(Loop::Autopilot(ap.autopilot_loop()?))
         }
-    };
-    Problem::new(plant, law, req.ws, req.wr, args.lp.pade)
-        .and_then(|p| p.with_disk_margin(req.disk_alpha_min))
-        .and_then(|p| p.with_sampling(ap.and_then(|a| sampled_check(raw, a))))
-        .with_context(|| bad(model_path.display()))
+    }
 }
 
-/// The check of the loop as the autopilot samples it (none for measured data, which have no
-/// state-space model to sample).
-pub fn sampled_check(plant: &AxisPlant, ap: &crate::autopilot::Applied) -> Option<SampledCheck> {
-    (!plant.is_measured()).then(|| SampledCheck { plant: plant.clone(), sampling: ap.lm.sampling.clone() })
+/// The setup of a run (`--pade` checked).
+pub fn setup_of(
+    plant: &AxisPlant,
+    arch: Arch,
+    args: &ProblemArgs,
+    req: &Requirement,
+    ap: Option<&crate::autopilot::Applied>,
+) -> Result<Setup> {
+    let max = attune::lti::pade::MAX_ORDER;
+    if !(1..=max).contains(&args.lp.pade) {
+        return Err(bad_input(format!("--pade: order {} is outside 1..={max}", args.lp.pade)));
+    }
+    let mut setup = Setup::new(plant.clone(), loop_of(arch, args, ap)?, req.ws, req.wr, args.lp.pade);
+    setup.disk_alpha_min = req.disk_alpha_min;
+    Ok(setup)
 }
 
-/// The paper's law with `--deriv-filter N` (checked: N > 0, finite).
-pub fn paper_law(arch: Arch, deriv_filter: Option<f64>) -> Result<ControlLaw> {
-    ControlLaw::new(arch).with_deriv_filter(deriv_filter).with_context(|| bad("--deriv-filter"))
+/// Builds the synthesis problem of a run ([`Setup::problem`]).
+pub fn build_problem(
+    plant: &AxisPlant,
+    arch: Arch,
+    args: &ProblemArgs,
+    req: &Requirement,
+    model_path: &Path,
+    ap: Option<&crate::autopilot::Applied>,
+) -> Result<Problem> {
+    setup_of(plant, arch, args, req, ap)?.problem().with_context(|| bad(model_path.display()))
 }
 
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.

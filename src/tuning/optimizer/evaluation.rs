@@ -1,9 +1,9 @@
 //! Certified norms and peaks of an iterate, over every member, and the stability phase that
 //! brings a start whose loop is unstable into the stable region.
 
+use crate::loops::AngleResponse;
 use crate::tuning::param::Param;
 use crate::tuning::problem::{Channel, Peak, Problem};
-use crate::tuning::AngleResponse;
 use nalgebra::{DMatrix, DVector};
 
 /// Certified norms of one member at a point.
@@ -148,7 +148,7 @@ impl Runner<'_> {
     }
 
     /// The stability phase for measured plants, which have no spectral abscissa: finds a
-    /// stabilising anchor among heuristic designs ([`crate::tuning::tune::heuristic_gains`]) —
+    /// stabilising anchor among heuristic designs ([`crate::tuning::start::heuristic_gains`]) —
     /// the requested bandwidth scaled by `√2^k`, slower first and then faster, `k` up to 12 (an
     /// unstable plant needs enough bandwidth, a long delay needs little), each with the rate
     /// loop 4, 2.5, 1.6 and 6 times faster than the outer loop, and with the integral gain
@@ -160,7 +160,7 @@ impl Runner<'_> {
     pub(super) fn retreat(&mut self, x0: &[f64], iterations: &mut usize) -> Option<Vec<f64>> {
         let m = x0.len();
         let problem = &self.members[0];
-        let wb = crate::tuning::tune::requested_bandwidth(problem);
+        let wb = crate::tuning::start::requested_bandwidth(problem);
         let mut anchor = None;
         // 0, −1, +1, −2, +2, …: slower first.
         let scales = (0..=24).map(|i: i32| if i % 2 == 1 { -(i / 2 + 1) } else { i / 2 });
@@ -173,7 +173,7 @@ impl Runner<'_> {
         'search: for k in scales.filter(|k| k.abs() <= 12) {
             for ratio in [4.0, 2.5, 1.6, 6.0] {
                 for (fi, fd) in [(1.0, 1.0), (0.25, 1.0), (1.0, 8.0), (0.25, 8.0)] {
-                    let mut g = crate::tuning::tune::heuristic_gains(problem, wb * 2f64.powf(0.5 * k as f64), ratio);
+                    let mut g = crate::tuning::start::heuristic_gains(problem, wb * 2f64.powf(0.5 * k as f64), ratio);
                     g[i_int] *= fi;
                     g[i_der] *= fd;
                     // x_of keeps the free gains (fixed ones stay fixed) and clamps them into the bounds.

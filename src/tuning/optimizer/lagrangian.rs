@@ -1,9 +1,9 @@
 //! The Lagrangian of the tangent program: its gradient from the tracked peaks, and its
 //! Hessian by forward differences of that gradient.
 
+use crate::loops::AngleResponse;
 use crate::tuning::param::Param;
 use crate::tuning::problem::{Channel, Problem};
-use crate::tuning::AngleResponse;
 use nalgebra::DMatrix;
 
 /// A peak of the Lagrangian: member, channel, frequency, multiplier.

@@ -82,7 +82,8 @@ pub struct SqpOptions {
     pub max_iter: usize,
     /// Relative tolerance on the predicted decrease.
     pub tol: f64,
-    /// Relative tolerance on `J_R ≤ 1` for feasibility.
+    /// The optimiser's own tolerance on `J_R ≤ 1`: a decade inside the verdict's
+    /// [`crate::tuning::FEAS_TOL`], so that its iterates are feasible by the verdict too.
     pub feas_tol: f64,
     /// Relative decrease over five iterations below which the run has stalled.
     pub stall_tol: f64,
@@ -113,7 +114,7 @@ impl Default for SqpOptions {
         SqpOptions {
             max_iter: 80,
             tol: 1e-9,
-            feas_tol: 1e-7,
+            feas_tol: crate::tuning::verdict::FEAS_TOL / 10.0,
             stall_tol: 1e-4,
             initial_penalty: 10.0,
             escalation_factor: 10.0,

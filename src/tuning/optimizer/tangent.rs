@@ -1,9 +1,9 @@
 //! The tangent quadratic program of one SQP iteration (solved by the Goldfarb–Idnani QP).
 
 use super::*;
+use crate::linalg::qp::solve_qp;
 use crate::tuning::param::Param;
 use crate::tuning::problem::Peak;
-use crate::tuning::qp::solve_qp;
 use nalgebra::{DMatrix, DVector};
 
 /// The tangent program at one iterate (see the module documentation).
@@ -23,7 +23,7 @@ impl Tangent<'_> {
         &self,
         s_vals: &[f64],
         r_vals: &[f64],
-    ) -> Result<crate::tuning::qp::QpSolution, crate::tuning::qp::QpError> {
+    ) -> Result<crate::linalg::qp::QpSolution, crate::linalg::qp::QpError> {
         let (param, pt, x, m) = (self.param, self.pt, self.x, self.param.dim());
         let (ns, nr) = (pt.s_peaks.len(), pt.r_peaks.len());
         let nv = m + 2; // d, t, r

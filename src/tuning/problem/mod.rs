@@ -12,17 +12,17 @@
 //!
 //! On a measured plant (frequency-response data) there is nothing to certify: the norms are
 //! the maxima over the data's grid, the peaks are the grid's local maxima, and stability is
-//! the Nyquist criterion on the data ([`super::nyquist`]).
+//! the Nyquist criterion on the data ([`crate::loops::nyquist`]).
 
-use super::closed_loop::{closed_loop, input, output};
+use crate::loops::closed_loop::{closed_loop, input, output};
 mod integrator;
 mod peaks;
 
-use super::loops::loop_point;
-use super::plant::{AngleResponse, AxisPlant, DelayModel};
 use crate::arch::ControlLaw;
 use crate::error::{Error, Result};
 use crate::linalg::C64;
+use crate::loops::plant::{AngleResponse, AxisPlant, DelayModel};
+use crate::loops::point::loop_point;
 use crate::loops::sampled::Sampling;
 use crate::lti::{log_grid, series, StateSpace};
 use crate::norm::{hinf_norm, refine_peak_tol, HinfNorm, HinfOptions};
@@ -111,7 +111,7 @@ pub struct Problem {
     /// Per grid point, the gain-independent factors of the loops.
     grid_pts: Vec<GridPoint>,
     hinf: HinfOptions,
-    /// The loop as an autopilot samples it, checked by [`super::tune::analyze`].
+    /// The loop as an autopilot samples it, checked by [`super::analysis::analyze`].
     pub sampled: Option<SampledCheck>,
 }
 
@@ -355,14 +355,14 @@ impl Problem {
 
     /// For measured data, the Nyquist verdict on the data with its reason when the data
     /// cannot decide (`None` for a parametric model).
-    pub fn measured_verdict(&self, gains: &[f64; 4]) -> Option<super::nyquist::Verdict> {
+    pub fn measured_verdict(&self, gains: &[f64; 4]) -> Option<crate::loops::nyquist::Verdict> {
         let Evaluation::Measured { unstable_poles } = self.evaluation else { return None };
         Some(self.nyquist_verdict(gains, unstable_poles))
     }
 
-    fn nyquist_verdict(&self, gains: &[f64; 4], unstable_poles: usize) -> super::nyquist::Verdict {
+    fn nyquist_verdict(&self, gains: &[f64; 4], unstable_poles: usize) -> crate::loops::nyquist::Verdict {
         let deltas: Vec<C64> = (0..self.grid.len()).map(|k| self.return_difference(k, gains)).collect();
-        super::nyquist::verdict(&self.law, gains, &self.grid, &deltas, unstable_poles)
+        crate::loops::nyquist::verdict(&self.law, gains, &self.grid, &deltas, unstable_poles)
     }
 
     /// For measured data, the loop gain `|L_u|` at the first and the last point (the Nyquist
@@ -377,7 +377,7 @@ impl Problem {
     }
 
     fn measured_norms(&self, gains: &[f64; 4], unstable_poles: usize) -> Norms {
-        if self.nyquist_verdict(gains, unstable_poles) != super::nyquist::Verdict::Stable {
+        if self.nyquist_verdict(gains, unstable_poles) != crate::loops::nyquist::Verdict::Stable {
             let u = ChannelNorm::UNSTABLE;
             return Norms { js: u, jr: u, jd: u, stable: false, poles: Vec::new(), axis_pole: None };
         }

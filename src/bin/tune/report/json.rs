@@ -1,8 +1,8 @@
 //! The JSON report (`--format json`).
 
 use super::Report;
+use attune::loops::nyquist::Verdict;
 use attune::metrics::PoleInfo;
-use attune::tuning::nyquist::Verdict;
 use serde::Serialize;
 use serde_json::{json, Value};
 

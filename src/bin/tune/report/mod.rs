@@ -4,6 +4,8 @@
 mod json;
 mod text;
 
+pub use text::cause_text;
+
 use crate::cli::ReportFormat;
 use crate::fmt::num;
 use attune::spec::{Axis, GainsHeader, Requirement};

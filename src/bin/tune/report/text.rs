@@ -2,10 +2,10 @@
 
 use super::Report;
 use crate::fmt::num;
+use attune::loops::nyquist::Verdict;
 use attune::loops::sampled::{SampledFigures, Sampling};
 use attune::metrics::PoleInfo;
-use attune::tuning::nyquist::Verdict;
-use attune::tuning::tune::FEAS_TOL;
+use attune::tuning::{Analysis, Cause, Problem};
 
 impl Report<'_> {
     pub fn text(&self) -> String {
@@ -90,56 +90,7 @@ impl Report<'_> {
         } else {
             s += &format!("poles      {}\n", poles_text(&a.poles));
         }
-        let status = if !a.stable {
-            match self.problem.measured_verdict(&a.gains.values) {
-                Some(Verdict::Unverified(why)) => format!("NOT VERIFIED by the data (treated as unstable): {why}"),
-                Some(_) => format!(
-                    "UNSTABLE (Nyquist criterion on the data, {} unstable plant poles declared)",
-                    self.problem.plant.frd().map_or(0, |f| f.1)
-                ),
-                None => match a.axis_pole {
-                    Some(p) => format!(
-                        "NOT CERTIFIED STABLE (treated as unstable): a closed-loop pole at {} lies on the imaginary axis \
-                         to within the numerical resolution of the eigenvalues",
-                        pole_text(p)
-                    ),
-                    None => "UNSTABLE".to_string(),
-                },
-            }
-        } else if a.jr > 1.0 + FEAS_TOL {
-            format!("J_R = {} > 1: control-moderation constraint violated", num(a.jr, 6))
-        } else if a.jr_exact.is_finite() && a.jr_exact > 1.0 + FEAS_TOL {
-            format!(
-                "J_R = {} > 1 with the exact delay ({} on the Padé model): control-moderation constraint violated",
-                num(a.jr_exact, 6),
-                num(a.jr, 6)
-            )
-        } else if let Some(f) = a.sampled.filter(|f| !f.stable) {
-            format!(
-                "UNSTABLE as the autopilot samples the loop: spectral radius {} at {} rad/s",
-                num(f.spectral_radius, 6),
-                num(f.radius_rad_s, 4)
-            )
-        } else if let Some(f) = a.sampled.filter(|f| f.jr > 1.0 + FEAS_TOL) {
-            format!(
-                "J_R = {} > 1 as the autopilot samples the loop ({} continuous): control-moderation constraint violated",
-                num(f.jr, 6),
-                num(a.jr, 6)
-            )
-        } else if !a.disk_ok {
-            format!(
-                "disk margin α = {} below the required {}: margin requirement violated",
-                a.metrics.disk_alpha.map_or("none".into(), |d| num(d, 3)),
-                num(self.problem.disk_alpha_min.unwrap_or(0.0), 3)
-            )
-        } else if a.js <= 1.0 {
-            match self.problem.disk_alpha_min {
-                Some(d) => format!("requirement met (J_S <= 1, J_R <= 1, disk margin α >= {})", num(d, 4)),
-                None => "requirement met (J_S <= 1, J_R <= 1)".to_string(),
-            }
-        } else {
-            format!("requirement NOT met: J_S = {} > 1 (J_R <= 1)", num(a.js, 6))
-        };
+        let status = cause_text(&a.verdict().cause, a, self.problem);
         s += &format!("status     {status}\n");
         let sr = &self.search;
         if sr.starts > 0 {
@@ -220,4 +171,51 @@ fn poles_text(poles: &[PoleInfo]) -> String {
         }
     }
     parts.join(", ")
+}
+
+/// The status line's text for a verdict's cause (also the reason an export is refused).
+pub fn cause_text(cause: &Cause, a: &Analysis, problem: &Problem) -> String {
+    match *cause {
+        Cause::Unstable => match problem.measured_verdict(&a.gains.values) {
+            Some(Verdict::Unverified(why)) => format!("NOT VERIFIED by the data (treated as unstable): {why}"),
+            Some(_) => format!(
+                "UNSTABLE (Nyquist criterion on the data, {} unstable plant poles declared)",
+                problem.plant.frd().map_or(0, |f| f.1)
+            ),
+            None => match a.axis_pole {
+                Some(p) => format!(
+                    "NOT CERTIFIED STABLE (treated as unstable): a closed-loop pole at {} lies on the imaginary axis \
+                     to within the numerical resolution of the eigenvalues",
+                    pole_text(p)
+                ),
+                None => "UNSTABLE".to_string(),
+            },
+        },
+        Cause::UnstableSampled { spectral_radius, at_rad_s } => format!(
+            "UNSTABLE as the autopilot samples the loop: spectral radius {} at {} rad/s",
+            num(spectral_radius, 6),
+            num(at_rad_s, 4)
+        ),
+        Cause::Jr { jr } => format!("J_R = {} > 1: control-moderation constraint violated", num(jr, 6)),
+        Cause::JrExact { exact, pade } => format!(
+            "J_R = {} > 1 with the exact delay ({} on the Padé model): control-moderation constraint violated",
+            num(exact, 6),
+            num(pade, 6)
+        ),
+        Cause::JrSampled { sampled, continuous } => format!(
+            "J_R = {} > 1 as the autopilot samples the loop ({} continuous): control-moderation constraint violated",
+            num(sampled, 6),
+            num(continuous, 6)
+        ),
+        Cause::DiskMargin { alpha } => format!(
+            "disk margin α = {} below the required {}: margin requirement violated",
+            alpha.map_or("none".into(), |d| num(d, 3)),
+            num(problem.disk_alpha_min.unwrap_or(0.0), 3)
+        ),
+        Cause::Met => match problem.disk_alpha_min {
+            Some(d) => format!("requirement met (J_S <= 1, J_R <= 1, disk margin α >= {})", num(d, 4)),
+            None => "requirement met (J_S <= 1, J_R <= 1)".to_string(),
+        },
+        Cause::JsAbove { js } => format!("requirement NOT met: J_S = {} > 1 (J_R <= 1)", num(js, 6)),
+    }
 }
