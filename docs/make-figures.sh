@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every file under docs/figures/ that the README shows.
+# Regenerates every file under docs/figures/ that the manual (docs/guide/, docs/theory/) shows.
 #   docs/make-figures.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
