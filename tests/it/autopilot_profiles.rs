@@ -293,7 +293,7 @@ fn out_of_range_values_are_clamped_and_the_clamped_design_is_reported_as_it_flie
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
     let text = std::fs::read_to_string(&g).unwrap();
-    // Regression (issue 21): the UNSAFE line is the file's first, as the README says.
+    // Regression (issue 21): the UNSAFE line is the file's first, as docs/reference/parameter-export.md says.
     assert!(text.lines().next().unwrap().starts_with("# UNSAFE"), "{text}");
 }
 

@@ -1,6 +1,6 @@
-//! The library's modules are layered as the README's Layout section says: no module imports
-//! one from a layer above it, and the import graph has no cycles (issue 12 broke three). Read
-//! from the `crate::` paths of every library file (the binary and `#[cfg(test)]` modules
+//! The library's modules are layered as docs/ARCHITECTURE.md's layer table says: no module
+//! imports one from a layer above it, and the import graph has no cycles (issue 12 broke three).
+//! Read from the `crate::` paths of every library file (the binary and `#[cfg(test)]` modules
 //! excluded, comments skipped), so that a new import that breaks the shape fails here.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -86,7 +86,10 @@ fn graph() -> BTreeMap<String, BTreeSet<String>> {
 #[test]
 fn every_module_is_in_a_layer() {
     for m in graph().keys() {
-        assert!(layer(m).is_some(), "module `{m}` is in no layer: add it to LAYERS and the README's Layout table");
+        assert!(
+            layer(m).is_some(),
+            "module `{m}` is in no layer: add it to LAYERS and docs/ARCHITECTURE.md's layer table"
+        );
     }
 }
 
