@@ -51,5 +51,21 @@ pub enum Error {
     Infeasible(String),
 }
 
+impl Error {
+    /// The reason alone: without the kind's prefix for an invalid argument, whose message is
+    /// for the user who gave it.
+    pub fn reason(&self) -> String {
+        match self {
+            Error::InvalidArgument(m) => m.clone(),
+            other => other.to_string(),
+        }
+    }
+}
+
+/// Why a pure derivative cannot act on a plant that is not strictly proper: one text for the
+/// two places that check it (the problem, before any work, and the closed loop).
+pub(crate) const IMPROPER_PURE_DERIVATIVE: &str = "the plant G(s) is not strictly proper, so a pure derivative \
+     (N = infinity) makes the loop improper; give a finite derivative filter N";
+
 /// Shorthand for results with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -349,7 +349,7 @@ impl Profile {
             "{} parameters as of release {}{}; the loop was modelled with:",
             self.spec.autopilot.display(),
             self.spec.version,
-            if self.spec.version_given { "" } else { " (assumed: name it with --autopilot NAME@VERSION)" }
+            if self.spec.version_given { "" } else { " (assumed: name the release, e.g. px4@1.15)" }
         )];
         for s in self.settings.iter().filter(|s| s.role != Role::Gain && s.role != Role::Reference) {
             let unit = if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) };

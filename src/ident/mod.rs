@@ -420,7 +420,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         ));
     }
     // The whole record's response and band.
-    let no_response = |e: &Error| Unsupported::Excitation { detail: format!("no frequency response: {}", plain(e)) };
+    let no_response = |e: &Error| Unsupported::Excitation { detail: format!("no frequency response: {}", e.reason()) };
     // The whole record's response and, beside it, the response without the hold-out (used when
     // the hold-out is accepted below): the two are independent, computed in parallel.
     let split = ((1.0 - HOLDOUT) * n as f64).round() as usize;
@@ -529,7 +529,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
     let mut fits = match fit::fit(&out.frd, band, &orders, opts.delay) {
         Ok(f) => f,
         Err(e) => {
-            out.unsupported = Some(Unsupported::PoorFit { detail: plain(&e) });
+            out.unsupported = Some(Unsupported::PoorFit { detail: e.reason() });
             return Ok(out);
         }
     };
@@ -556,7 +556,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         }
         out.warnings.push(format!(
             "fits of about the same cost (within {DELAY_PEERS}x) give delays of {}-{} ms: extra poles and zeros trade \
-             against the delay in this band; the simplest, {}/{}, is taken; give --delay if the delay is known",
+             against the delay in this band; the simplest, {}/{}, is taken; a known delay can be given instead",
             crate::fmt_short(lo * 1e3, 3),
             crate::fmt_short(hi * 1e3, 3),
             fits[chosen].order.poles,
@@ -639,13 +639,6 @@ fn implausible(model: &TransferFunction, dt: f64, delay: DelaySpec) -> Option<St
         return Some("the identified delay is 0 (motors, ESCs and the loop add several ms)".into());
     }
     None
-}
-
-fn plain(e: &Error) -> String {
-    match e {
-        Error::InvalidArgument(m) => m.clone(),
-        other => other.to_string(),
-    }
 }
 
 /// Which criterion of the band choice failed, for the message.

@@ -50,11 +50,7 @@ pub fn closed_loop(angle: &StateSpace, law: &ControlLaw, gains: &[f64; 4]) -> Re
     let cab = (&ca * b)[(0, 0)];
     let uses_qdot = law.uses_rate_derivative() && gains[2] != 0.0;
     if uses_qdot && cb.abs() > 1e-12 * c.norm() * b.norm() {
-        return Err(Error::Improper(
-            "the plant G(s) is not strictly proper, so a pure derivative (N = infinity) makes the loop improper; \
-             give a finite derivative filter (--deriv-filter N)"
-                .into(),
-        ));
+        return Err(Error::Improper(crate::error::IMPROPER_PURE_DERIVATIVE.into()));
     }
     let ff = if law.rate_feedforward { 1.0 } else { 0.0 };
     // Generalized plant: y = C2 x + D21 w + D22 u, z = C1 x + D11 w + D12 u.

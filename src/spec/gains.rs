@@ -169,10 +169,7 @@ impl GainsFile {
                 .copied()
                 .ok_or_else(|| SpecError::new(a.name(), format!("no [{}] table in this gains file", a.name()))),
             None if self.axes.len() == 1 => Ok(*self.axes.values().next().expect("one")),
-            None => Err(SpecError::new(
-                "",
-                "this gains file has several axes: name the axis (the model's `axis` key, or --axis)",
-            )),
+            None => Err(SpecError::new("", "this gains file has several axes: name the axis (the model's `axis` key)")),
         }
     }
 }

@@ -52,14 +52,6 @@ pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
     Ok(Some(Config { spec, params, sets, sysid: lp.sysid }))
 }
 
-/// A library error's reason without its kind ("invalid argument: ").
-fn plain(e: &attune::Error) -> String {
-    match e {
-        attune::Error::InvalidArgument(m) => m.clone(),
-        other => other.to_string(),
-    }
-}
-
 /// A profile applied to one axis of one model.
 pub struct Applied {
     pub profile: Profile,
@@ -142,10 +134,10 @@ impl Config {
                     )));
                 }
             }
-            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", plain(&e))))?;
+            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", e.reason())))?;
             missing.retain(|m| m != n);
         }
-        let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", plain(&e))))?;
+        let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", e.reason())))?;
         Ok(Applied {
             profile,
             lm,

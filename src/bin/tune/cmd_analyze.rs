@@ -8,7 +8,7 @@ use crate::output::Output;
 use crate::plots::{Plot, PlotDesign};
 use crate::report::{Report, ReportSet, Search};
 use crate::robust::{load_family, LoadedFamily};
-use crate::setup::{load_plant, load_requirement, setup_of, Loaded};
+use crate::setup::{load_plant, load_requirement, problem_of, setup_of, Loaded};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
@@ -217,7 +217,7 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
             None => {}
         }
         let setup = setup_of(&loaded.plant, gains.arch, &pargs, &req, applied.as_ref())?;
-        let problem = setup.problem().with_context(|| bad(model_path.display()))?;
+        let problem = problem_of(&setup, &model_path)?;
         entries.push(Entry { label, gains, setup, problem });
     }
     Ok(Config { model_path, plants, applied, entries, req, out, targets, plot })

@@ -2,10 +2,12 @@
 
 use crate::autopilot::Applied;
 use crate::cli::TuneArgs;
-use crate::exit::{bad, bad_input, exit_of_outcome, worst, Exit};
+use crate::exit::{bad_input, exit_of_outcome, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
-use crate::setup::{load_plant, load_requirement, parse_bounds, parse_fix, plant_of, relative_to, setup_of, Loaded};
+use crate::setup::{
+    load_plant, load_requirement, parse_bounds, parse_fix, plant_of, problem_of, relative_to, setup_of, Loaded,
+};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Gains;
@@ -236,7 +238,7 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
         None => None,
     };
     let setup = setup_of(&lf.nominal.plant, arch, &args.problem, &req, applied.as_ref())?;
-    let problem = setup.problem().with_context(|| bad(path.display()))?;
+    let problem = problem_of(&setup, &path)?;
     let fixed = parse_fix(arch, &args.fix, axis)?;
     let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
     if let Some(ap) = applied.as_mut() {

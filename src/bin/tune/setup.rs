@@ -170,6 +170,18 @@ pub fn setup_of(
     Ok(setup)
 }
 
+/// The problem of a setup ([`Setup::problem`]); an error names the model file, and a loop that
+/// is improper without a derivative filter says which option gives one.
+pub fn problem_of(setup: &Setup, model_path: &Path) -> Result<Problem> {
+    setup.problem().map_err(|e| {
+        let what = match e {
+            attune::Error::Improper(_) => format!("{} (--deriv-filter N)", model_path.display()),
+            _ => model_path.display().to_string(),
+        };
+        anyhow::Error::new(e).context(bad(what))
+    })
+}
+
 /// Builds the synthesis problem of a run ([`Setup::problem`]).
 pub fn build_problem(
     plant: &AxisPlant,
@@ -179,7 +191,7 @@ pub fn build_problem(
     model_path: &Path,
     ap: Option<&crate::autopilot::Applied>,
 ) -> Result<Problem> {
-    setup_of(plant, arch, args, req, ap)?.problem().with_context(|| bad(model_path.display()))
+    problem_of(&setup_of(plant, arch, args, req, ap)?, model_path)
 }
 
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.

@@ -164,11 +164,7 @@ impl Problem {
             )));
         }
         if law.uses_rate_derivative() && !plant.rate_is_strictly_proper() {
-            return Err(Error::Improper(
-                "the plant G(s) is not strictly proper, so a pure derivative (N = infinity) makes the loop improper; \
-                 give a finite derivative filter (--deriv-filter N)"
-                    .into(),
-            ));
+            return Err(Error::Improper(crate::error::IMPROPER_PURE_DERIVATIVE.into()));
         }
         let evaluation = match plant.frd() {
             Some((_, unstable_poles)) => Evaluation::Measured { unstable_poles },
