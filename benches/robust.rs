@@ -4,7 +4,8 @@
 
 use attune::arch::{Arch, ControlLaw};
 use attune::spec::{Model, Requirement};
-use attune::tuning::robust::{tune_robust, Family};
+use attune::tuning::family::Family;
+use attune::tuning::robust::tune_robust;
 use attune::tuning::{Loop, Setup, TuneOptions, DEFAULT_PADE};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

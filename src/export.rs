@@ -9,7 +9,8 @@
 use crate::arch::Gains;
 use crate::autopilot::{ExportParam, Profile};
 use crate::error::Result;
-use crate::tuning::robust::{dense_check, DenseCheck, Family};
+use crate::tuning::family::Family;
+use crate::tuning::robust::{dense_check, DenseCheck};
 use crate::tuning::{analyze, Analysis, Problem, Verdict, FEAS_TOL};
 
 /// Why a file would be unsafe to fly.

@@ -138,8 +138,8 @@ pub struct Uncertainty {
 
 impl Uncertainty {
     /// The ranges, as the domain's robust tuning takes them.
-    pub fn ranges(&self) -> crate::tuning::robust::Ranges {
-        crate::tuning::robust::Ranges {
+    pub fn ranges(&self) -> crate::tuning::family::Ranges {
+        crate::tuning::family::Ranges {
             gain: self.gain,
             delay: self.delay,
             samples: self.samples,
@@ -404,7 +404,13 @@ impl Model {
             let g = zpk.to_tf().map_err(|e| lti_err("zpk", e))?;
             LtiModel::Zpk(zpk, g)
         };
-        let (warnings, rate_warnings) = plausibility_warnings(&lti, delay_given);
+        let delay = match &lti {
+            LtiModel::Tf(g) | LtiModel::Zpk(_, g) => g.delay(),
+            LtiModel::Ss(s) => s.input_delay().iter().chain(s.output_delay()).copied().fold(0.0, f64::max),
+        };
+        let tf = lti.to_tf().ok();
+        let (warnings, rate_warnings) =
+            plausibility_warnings(delay, tf.as_ref(), matches!(lti, LtiModel::Tf(_)), delay_given);
         Ok(Model {
             name: doc.name,
             axis: doc.axis,
@@ -419,6 +425,31 @@ impl Model {
             identification,
         })
     }
+}
+
+fn uncertainty(doc: UncertaintyDoc, measured: bool) -> Result<Uncertainty, SpecError> {
+    let gain = range("uncertainty.gain", doc.gain, true)?;
+    let delay = range("uncertainty.delay", doc.delay, false)?;
+    if measured && delay.is_some() {
+        return Err(SpecError::new(
+            "uncertainty.delay",
+            "measured data carry their delay; a delay range needs a parametric model (give a gain range)",
+        ));
+    }
+    let models = doc.models.unwrap_or_default();
+    if gain.is_none() && delay.is_none() && models.is_empty() {
+        return Err(SpecError::new("uncertainty", "empty: give gain, delay and/or models"));
+    }
+    let count = |key: &str, v: Option<i64>, default: i64, lo: i64, hi: i64| -> Result<usize, SpecError> {
+        let n = v.unwrap_or(default);
+        if !(lo..=hi).contains(&n) {
+            return Err(SpecError::new(key, format!("{n} must be in {lo}..={hi}")));
+        }
+        Ok(n as usize)
+    };
+    let samples = count("uncertainty.samples", doc.samples, 3, 2, 21)?;
+    let check_samples = count("uncertainty.check_samples", doc.check_samples, 11, samples as i64, 201)?;
+    Ok(Uncertainty { gain, delay, models, samples, check_samples })
 }
 
 #[cfg(test)]

@@ -2,26 +2,9 @@
 //! precision cannot carry, poles it cannot evaluate, and inputs that are valid but probably
 //! not what was meant (issue 11 of the project: each of these once printed a wrong number).
 
-use super::model::LtiModel;
 use super::model_doc::lti_err;
 use crate::error::SpecError;
 use crate::lti::TransferFunction;
-
-/// Refuses magnitudes that double precision cannot carry through a realisation: subnormal
-/// numbers (they lose digits and stall iterations) and numbers beyond 1e150 (their products
-/// overflow).
-pub(super) fn representable(key: &str, x: f64) -> Result<f64, SpecError> {
-    if x != 0.0 && x.abs() < f64::MIN_POSITIVE {
-        return Err(SpecError::new(key, format!("{x:e} is subnormal (below 2.2e-308): write 0, or rescale the model")));
-    }
-    if x.abs() > 1e150 {
-        return Err(SpecError::new(
-            key,
-            format!("{x:e} is too large to compute with (products overflow beyond 1e308): rescale the model"),
-        ));
-    }
-    Ok(x)
-}
 
 /// Refuses a denominator whose poles span more than twelve decades: such a model cannot be
 /// evaluated in double precision, and it is almost always a typo (a leading coefficient of
@@ -45,13 +28,16 @@ pub(super) fn pole_span(key: &str, g: &TransferFunction) -> Result<(), SpecError
 }
 
 /// See [`Model::warnings`] and [`Model::rate_warnings`]: `(general, rate-loop)`.
-pub(super) fn plausibility_warnings(lti: &LtiModel, delay_given: bool) -> (Vec<String>, Vec<String>) {
+/// `delay`: the model's (largest) delay; `g`: its transfer function when it has one; `tf_given`:
+/// the file gave it as `[tf]` coefficients.
+pub(super) fn plausibility_warnings(
+    delay: f64,
+    g: Option<&TransferFunction>,
+    tf_given: bool,
+    delay_given: bool,
+) -> (Vec<String>, Vec<String>) {
     let mut w = Vec::new();
     let mut rate = Vec::new();
-    let delay = match lti {
-        LtiModel::Tf(g) | LtiModel::Zpk(_, g) => g.delay(),
-        LtiModel::Ss(s) => s.input_delay().iter().chain(s.output_delay()).copied().fold(0.0, f64::max),
-    };
     if !delay_given {
         rate.push(
             "no delay key: the delay is taken as 0, but real multirotor rate loops have 3-30 ms (sensor filtering, \
@@ -66,7 +52,7 @@ pub(super) fn plausibility_warnings(lti: &LtiModel, delay_given: bool) -> (Vec<S
             delay / 1000.0
         ));
     }
-    let Ok(g) = lti.to_tf() else { return (w, rate) };
+    let Some(g) = g else { return (w, rate) };
     if let Ok(poles) = g.poles() {
         // z-domain coefficients typed as s-domain: den = [1, -2.9, 2.81, -0.909] has poles near +1,
         // near the unit circle, and alternating signs.
@@ -92,7 +78,7 @@ pub(super) fn plausibility_warnings(lti: &LtiModel, delay_given: bool) -> (Vec<S
             );
         }
     }
-    if let LtiModel::Tf(g) = lti {
+    if tf_given {
         if let Some(spread) = pole_sensitivity(g) {
             w.push(format!(
                 "the [tf] coefficients place the poles only to {spread:.1e} relative (a cluster of close poles): \

@@ -2,8 +2,7 @@
 //! (the structure; [`super::model`] assembles the model).
 
 use super::finite;
-use super::model::{Axis, Uncertainty};
-use super::model_checks::representable;
+use crate::axis::Axis;
 use crate::error::{Error, SpecError};
 use crate::linalg::C64;
 use nalgebra::DMatrix;
@@ -66,31 +65,6 @@ pub(super) fn range(key: &str, v: Option<Vec<f64>>, positive_lo: bool) -> Result
         return Err(SpecError::new(key, format!("hi = {hi} s: a delay range must stay below 10 s")));
     }
     Ok(Some((lo, hi)))
-}
-
-pub(super) fn uncertainty(doc: UncertaintyDoc, measured: bool) -> Result<Uncertainty, SpecError> {
-    let gain = range("uncertainty.gain", doc.gain, true)?;
-    let delay = range("uncertainty.delay", doc.delay, false)?;
-    if measured && delay.is_some() {
-        return Err(SpecError::new(
-            "uncertainty.delay",
-            "measured data carry their delay; a delay range needs a parametric model (give a gain range)",
-        ));
-    }
-    let models = doc.models.unwrap_or_default();
-    if gain.is_none() && delay.is_none() && models.is_empty() {
-        return Err(SpecError::new("uncertainty", "empty: give gain, delay and/or models"));
-    }
-    let count = |key: &str, v: Option<i64>, default: i64, lo: i64, hi: i64| -> Result<usize, SpecError> {
-        let n = v.unwrap_or(default);
-        if !(lo..=hi).contains(&n) {
-            return Err(SpecError::new(key, format!("{n} must be in {lo}..={hi}")));
-        }
-        Ok(n as usize)
-    };
-    let samples = count("uncertainty.samples", doc.samples, 3, 2, 21)?;
-    let check_samples = count("uncertainty.check_samples", doc.check_samples, 11, samples as i64, 201)?;
-    Ok(Uncertainty { gain, delay, models, samples, check_samples })
 }
 
 #[derive(Deserialize)]
@@ -211,4 +185,20 @@ pub(super) fn roots(key: &str, v: Option<Vec<Root>>, required: bool) -> Result<V
             Ok(z)
         })
         .collect()
+}
+
+/// Refuses magnitudes that double precision cannot carry through a realisation: subnormal
+/// numbers (they lose digits and stall iterations) and numbers beyond 1e150 (their products
+/// overflow).
+pub(super) fn representable(key: &str, x: f64) -> Result<f64, SpecError> {
+    if x != 0.0 && x.abs() < f64::MIN_POSITIVE {
+        return Err(SpecError::new(key, format!("{x:e} is subnormal (below 2.2e-308): write 0, or rescale the model")));
+    }
+    if x.abs() > 1e150 {
+        return Err(SpecError::new(
+            key,
+            format!("{x:e} is too large to compute with (products overflow beyond 1e308): rescale the model"),
+        ));
+    }
+    Ok(x)
 }

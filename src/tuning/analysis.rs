@@ -3,7 +3,7 @@
 //! decided by [`super::verdict`].
 
 use super::problem::Problem;
-use super::verdict::{Outcome, Verdict, FEAS_TOL};
+use super::verdict::{Cause, Outcome, Verdict, FEAS_TOL};
 use crate::arch::Gains;
 use crate::error::{Error, Result};
 use crate::linalg::C64;
@@ -47,9 +47,30 @@ pub struct Analysis {
 }
 
 impl Analysis {
-    /// What the design amounts to, and why ([`Verdict::of`]).
+    /// What the design amounts to, and why: unstable (continuously, then as sampled) before any
+    /// constraint, then `J_R` on the Padé model, with the exact delay, as sampled, then the
+    /// disk margin, then `J_S`.
     pub fn verdict(&self) -> Verdict {
-        Verdict::of(self)
+        let a = self;
+        let over = |v: f64| v > 1.0 + FEAS_TOL;
+        let (outcome, cause) = if !a.stable {
+            (Outcome::Unstable, Cause::Unstable)
+        } else if let Some(f) = a.sampled.filter(|f| !f.stable) {
+            (Outcome::Unstable, Cause::UnstableSampled { spectral_radius: f.spectral_radius, at_rad_s: f.radius_rad_s })
+        } else if over(a.jr) {
+            (Outcome::Infeasible, Cause::Jr { jr: a.jr })
+        } else if !a.exact_delay_ok() {
+            (Outcome::Infeasible, Cause::JrExact { exact: a.jr_exact, pade: a.jr })
+        } else if let Some(f) = a.sampled.filter(|f| over(f.jr)) {
+            (Outcome::Infeasible, Cause::JrSampled { sampled: f.jr, continuous: a.jr })
+        } else if !a.disk_ok {
+            (Outcome::Infeasible, Cause::DiskMargin { alpha: a.metrics.disk_alpha })
+        } else if a.js <= 1.0 {
+            (Outcome::Met, Cause::Met)
+        } else {
+            (Outcome::NotMet, Cause::JsAbove { js: a.js })
+        };
+        Verdict { outcome, cause }
     }
 
     /// The design's [`Outcome`] (that of [`Analysis::verdict`]).

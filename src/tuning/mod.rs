@@ -2,6 +2,7 @@
 
 pub mod analysis;
 pub mod axes;
+pub mod family;
 pub mod optimizer;
 pub mod param;
 pub mod problem;

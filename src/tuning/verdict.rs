@@ -1,9 +1,8 @@
-//! The verdict on a design: the one place where "feasible", "met" and the reason a design is
-//! not are decided. Reports, sweeps, robust families and the export all read it from here, and
-//! the one feasibility tolerance is [`FEAS_TOL`] (the optimiser aims inside it,
-//! [`crate::tuning::SqpOptions::feas_tol`]).
-
-use super::analysis::Analysis;
+//! The verdict on a design: what it amounts to ([`Outcome`]) and why ([`Cause`]), and the one
+//! feasibility tolerance, [`FEAS_TOL`] (the optimiser aims inside it,
+//! [`crate::tuning::SqpOptions::feas_tol`]). The decision itself is made in one place,
+//! [`crate::tuning::Analysis::verdict`]; reports, sweeps, robust families and the export all
+//! read it.
 
 /// The feasibility tolerance on `J_R`: a design is feasible when `J_R ≤ 1 + FEAS_TOL`.
 pub const FEAS_TOL: f64 = 1e-6;
@@ -28,7 +27,7 @@ pub enum Outcome {
 pub enum Cause {
     /// The continuous closed loop is not stable (or, on measured data, not verified stable;
     /// or a pole is on the imaginary axis to within the eigenvalues' resolution:
-    /// [`Analysis::axis_pole`]).
+    /// [`crate::tuning::Analysis::axis_pole`]).
     Unstable,
     /// Stable continuously, unstable as the autopilot samples the loop.
     UnstableSampled {
@@ -80,31 +79,6 @@ pub struct Verdict {
 }
 
 impl Verdict {
-    /// The verdict on an analysis: unstable (continuously, then as sampled) before any
-    /// constraint, then `J_R` on the Padé model, with the exact delay, as sampled, then the
-    /// disk margin, then `J_S`.
-    pub fn of(a: &Analysis) -> Verdict {
-        let over = |v: f64| v > 1.0 + FEAS_TOL;
-        let (outcome, cause) = if !a.stable {
-            (Outcome::Unstable, Cause::Unstable)
-        } else if let Some(f) = a.sampled.filter(|f| !f.stable) {
-            (Outcome::Unstable, Cause::UnstableSampled { spectral_radius: f.spectral_radius, at_rad_s: f.radius_rad_s })
-        } else if over(a.jr) {
-            (Outcome::Infeasible, Cause::Jr { jr: a.jr })
-        } else if !a.exact_delay_ok() {
-            (Outcome::Infeasible, Cause::JrExact { exact: a.jr_exact, pade: a.jr })
-        } else if let Some(f) = a.sampled.filter(|f| over(f.jr)) {
-            (Outcome::Infeasible, Cause::JrSampled { sampled: f.jr, continuous: a.jr })
-        } else if !a.disk_ok {
-            (Outcome::Infeasible, Cause::DiskMargin { alpha: a.metrics.disk_alpha })
-        } else if a.js <= 1.0 {
-            (Outcome::Met, Cause::Met)
-        } else {
-            (Outcome::NotMet, Cause::JsAbove { js: a.js })
-        };
-        Verdict { outcome, cause }
-    }
-
     /// A design that may fly ([`Outcome::Met`] or [`Outcome::NotMet`]).
     pub fn feasible(&self) -> bool {
         matches!(self.outcome, Outcome::Met | Outcome::NotMet)

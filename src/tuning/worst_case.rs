@@ -15,7 +15,7 @@
 //! size that keeps to it, and the figures are not smooth in the parameters (a peak's frequency
 //! jumps), which rules out gradient methods.
 
-use super::robust::{Family, MemberSpec};
+use super::family::{Family, MemberSpec};
 use crate::arch::Gains;
 use crate::error::Result;
 use rayon::prelude::*;
@@ -116,7 +116,7 @@ fn spec_at(family: &Family, base: usize, x: &[f64]) -> MemberSpec {
     let gain = coord(r.gain).unwrap_or(1.0);
     let delay = coord(r.delay);
     let name = family.bases.get(base).map(|b| b.0.as_str()).unwrap_or("");
-    MemberSpec { base, gain, delay, label: super::robust::member_label(base, name, gain, delay, r) }
+    MemberSpec { base, gain, delay, label: super::family::member_label(base, name, gain, delay, r) }
 }
 
 /// Box coordinates of `m` (the inverse of [`spec_at`]).

@@ -3,7 +3,7 @@
 use std::fmt;
 use std::process::ExitCode;
 
-/// The documented exit statuses of `tune` (README, "Exit codes").
+/// The documented exit statuses of `tune` (`docs/reference/exit-codes.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Exit {
     /// Success (tuned and J_S ≤ 1; every norm computed).

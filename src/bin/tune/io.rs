@@ -230,12 +230,21 @@ fn referred(path: &Path, depth: usize) -> Vec<(PathBuf, &'static str)> {
     let Ok(model) = attune::spec::Model::parse(&text) else { return Vec::new() };
     let mut out = Vec::new();
     if let attune::spec::Dynamics::Frd(f) = &model.dynamics {
-        out.push((crate::setup::relative_to(path, &f.file), "[frd] file"));
+        out.push((relative_to(path, &f.file), "[frd] file"));
     }
     for m in model.uncertainty.iter().flat_map(|u| &u.models) {
-        let member = crate::setup::relative_to(path, m);
+        let member = relative_to(path, m);
         out.extend(referred(&member, depth + 1));
         out.push((member, "[uncertainty] models"));
     }
     out
+}
+
+/// `file` relative to the directory of `base` (absolute paths stay as they are).
+pub fn relative_to(base: &Path, file: &str) -> PathBuf {
+    let f = Path::new(file);
+    if f.is_absolute() {
+        return f.to_path_buf();
+    }
+    base.parent().map(|d| d.join(f)).unwrap_or_else(|| f.to_path_buf())
 }

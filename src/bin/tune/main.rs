@@ -12,26 +12,16 @@ macro_rules! eprintln {
     }};
 }
 
-mod autopilot;
 mod cli;
-mod cmd_analyze;
-mod cmd_identify;
-mod cmd_norm;
-mod cmd_simulate;
-mod cmd_sweep;
-mod cmd_tune;
+mod cmd;
 mod emit;
 mod exit;
-mod flight_log;
 mod fmt;
 mod io;
-mod models;
+mod logs;
 mod output;
 mod plots;
 mod report;
-mod robust;
-mod setup;
-mod ulog;
 
 use clap::Parser;
 use exit::Exit;
@@ -40,13 +30,13 @@ use std::process::ExitCode;
 fn run() -> anyhow::Result<Exit> {
     let cli = cli::Cli::parse();
     match &cli.command {
-        Some(cli::Command::Norm(a)) => cmd_norm::run(cmd_norm::config(a)?),
-        Some(cli::Command::Analyze(a)) => cmd_analyze::run(cmd_analyze::config(a)?),
-        Some(cli::Command::Simulate(a)) => cmd_simulate::run(cmd_simulate::config(a)?),
-        Some(cli::Command::Sweep(a)) => cmd_sweep::run(cmd_sweep::config(a)?),
-        Some(cli::Command::Identify(a)) => cmd_identify::run(cmd_identify::config(a)?),
-        None if cli.tune.robust => robust::run(robust::config(&cli.tune)?),
-        None => cmd_tune::run(cmd_tune::config(&cli.tune)?),
+        Some(cli::Command::Norm(a)) => cmd::norm::run(cli::norm::config(a)?),
+        Some(cli::Command::Analyze(a)) => cmd::analyze::run(cli::analyze::config(a)?),
+        Some(cli::Command::Simulate(a)) => cmd::simulate::run(cli::simulate::config(a)?),
+        Some(cli::Command::Sweep(a)) => cmd::sweep::run(cli::sweep::config(a)?),
+        Some(cli::Command::Identify(a)) => cmd::identify::run(cli::identify::config(a)?),
+        None if cli.tune.robust => cmd::robust::run(cli::robust::config(&cli.tune)?),
+        None => cmd::tune::run(cli::tune::config(&cli.tune)?),
     }
 }
 

@@ -1,7 +1,7 @@
 //! Where a report goes (`-o`, `--format`, `--force`), validated once per run, and the one rule
 //! for the report of an unsafe design.
 
-use crate::cli::{OutputArgs, ReportFormat};
+use crate::report::ReportFormat;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 
@@ -16,10 +16,6 @@ pub struct Output {
 }
 
 impl Output {
-    pub fn new(a: &OutputArgs) -> Output {
-        Output { path: a.output.clone(), format: report_format(a), force: a.force }
-    }
-
     /// The file `-o` names (`None` for standard output).
     pub fn file(&self) -> Option<&Path> {
         self.path.as_deref().filter(|p| *p != Path::new("-"))
@@ -42,17 +38,5 @@ impl Output {
             }
             _ => crate::io::emit(self.path.as_deref(), text),
         }
-    }
-}
-
-/// The requested format: explicit, else from -o's extension, else text.
-pub fn report_format(out: &OutputArgs) -> ReportFormat {
-    if let Some(f) = out.format {
-        return f;
-    }
-    match out.output.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
-        Some("toml") => ReportFormat::Toml,
-        Some("json") => ReportFormat::Json,
-        _ => ReportFormat::Text,
     }
 }

@@ -26,22 +26,6 @@ pub struct Plot {
     pub step: StepOptions,
 }
 
-/// Validates `--plot` and the step-figure options (before any work: they were once checked
-/// only after the tuning, whose report was then printed before the error).
-pub fn config(a: &crate::cli::PlotArgs) -> Result<Option<Plot>> {
-    if !(a.filter_wn > 0.0 && a.filter_wn.is_finite()) {
-        return Err(bad_input(format!("--filter-wn: {} rad/s must be > 0", a.filter_wn)));
-    }
-    if !(a.filter_xi > 0.0 && a.filter_xi.is_finite()) {
-        return Err(bad_input(format!("--filter-xi: {} must be > 0", a.filter_xi)));
-    }
-    if !(a.step_time > 0.0 && a.step_time <= 1000.0) {
-        return Err(bad_input(format!("--step-time: {} s must be in (0, 1000]", a.step_time)));
-    }
-    let Some(dir) = &a.plot else { return Ok(None) };
-    Ok(Some(Plot { dir: dir.clone(), step: StepOptions { omega_n: a.filter_wn, xi: a.filter_xi, t_end: a.step_time } }))
-}
-
 /// The files `--plot DIR` writes (step.svg only for a model, not for measured data).
 pub const FIGURES: [&str; 5] = ["sensitivity.svg", "complementary.svg", "control.svg", "loop.svg", "step.svg"];
 

@@ -74,7 +74,7 @@ impl Termination {
 }
 
 /// Options of one local run (the constants of the SQP iteration; faer's `*Params` style).
-/// The defaults are the values every table in the README was produced with; change them only
+/// The defaults are the values every table in the manual (`docs/`) was produced with; change them only
 /// to study the optimiser. [`SqpOptions::validate`] is called before any run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SqpOptions {

@@ -1,7 +1,14 @@
 //! `tune identify`'s arguments.
+//!
+//! The arguments, and their validation into a [`Config`] (files read, outputs checked) before any work.
 
 use super::{AxisArg, Format};
+use crate::exit::{bad, bad_input};
+use anyhow::Context as _;
+use anyhow::Result;
+use attune::ident::{DelaySpec, IdentifyOptions, Order};
 use clap::Args;
+use std::path::Path;
 use std::path::PathBuf;
 
 /// `--excitation`.
@@ -69,4 +76,101 @@ pub struct IdentifyArgs {
     /// Report format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+pub fn parse_band(s: &str) -> Result<(f64, f64)> {
+    let (a, b) = s.split_once(':').ok_or_else(|| bad_input(format!("--band: expected LO:HI in rad/s, got `{s}`")))?;
+    let (a, b): (f64, f64) = (
+        a.trim().parse().map_err(|_| bad_input(format!("--band: `{a}` is not a number")))?,
+        b.trim().parse().map_err(|_| bad_input(format!("--band: `{b}` is not a number")))?,
+    );
+    if !(a > 0.0 && b > a && b.is_finite()) {
+        return Err(bad_input(format!("--band: need 0 < LO < HI, got {a}:{b}")));
+    }
+    Ok((a, b))
+}
+
+pub fn parse_order(s: &str) -> Result<Option<Order>> {
+    if s == "auto" {
+        return Ok(None);
+    }
+    let bad = || bad_input(format!("--order: expected auto or NP/NZ (e.g. 3/1, poles 1-8, fewer zeros), got `{s}`"));
+    let (p, z) = s.split_once('/').ok_or_else(bad)?;
+    let (p, z): (usize, usize) = (p.trim().parse().map_err(|_| bad())?, z.trim().parse().map_err(|_| bad())?);
+    if !(1..=8).contains(&p) || z >= p {
+        return Err(bad());
+    }
+    Ok(Some(Order { poles: p, zeros: z }))
+}
+
+pub fn parse_delay(s: &str) -> Result<DelaySpec> {
+    if s == "auto" {
+        return Ok(DelaySpec::Auto);
+    }
+    let v: f64 = s.parse().map_err(|_| bad_input(format!("--delay: expected auto or seconds, got `{s}`")))?;
+    if !(v.is_finite() && (0.0..=0.2).contains(&v)) {
+        let hint = if v > 0.2 && v <= 200.0 { " (milliseconds typed as seconds?)" } else { "" };
+        return Err(bad_input(format!("--delay: {v} s must be in [0, 0.2]{hint}")));
+    }
+    Ok(DelaySpec::Fixed(v))
+}
+
+/// The files `--plot DIR` writes.
+pub const FIGURES: [&str; 2] = ["bode.svg", "validation.svg"];
+
+/// The validated `tune identify`: the options parsed and the log's kind known, before the log
+/// is read.
+pub struct Config<'a> {
+    pub a: &'a IdentifyArgs,
+    pub axis: attune::spec::Axis,
+    pub opts: IdentifyOptions,
+    pub is_ulog: bool,
+}
+
+/// Validates the arguments of `tune identify` (the log is only opened to read its magic bytes).
+pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
+    let outputs: Vec<&Path> =
+        [a.output.as_deref(), a.frd.as_deref()].into_iter().flatten().filter(|p| *p != Path::new("-")).collect();
+    crate::io::check_outputs(&outputs, a.plot.as_deref().map(|d| (d, &FIGURES[..])), &[a.log.as_path()])?;
+    let band = a.band.as_deref().map(parse_band).transpose()?;
+    let order = parse_order(&a.order)?;
+    let delay = parse_delay(&a.delay)?;
+    for (name, v) in [("--from", a.from), ("--to", a.to)] {
+        if v.is_some_and(|x| !x.is_finite() || x < 0.0) {
+            return Err(bad_input(format!("{name}: must be a finite time >= 0 s")));
+        }
+    }
+    if let (Some(f), Some(t)) = (a.from, a.to) {
+        if t <= f {
+            return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
+        }
+    }
+    let mut head = [0u8; 4];
+    {
+        use std::io::Read;
+        let mut f = std::fs::File::open(&a.log).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
+        let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
+        head[n..].fill(0);
+    }
+    let is_ulog = &head == b"ULog";
+    if !is_ulog && a.log.extension().is_some_and(|e| e == "ulg") {
+        return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", a.log.display())));
+    }
+    if is_ulog && a.columns.is_some() {
+        return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
+    }
+    let maps_d = a.columns.as_deref().is_some_and(|c| c.split(',').any(|i| i.trim().starts_with("d=")));
+    if maps_d && a.excitation != crate::cli::ExcitationArg::Auto {
+        return Err(bad_input(
+            "--columns d=... gives the logged injection, which is the instrument: leave --excitation at auto",
+        ));
+    }
+    let opts = IdentifyOptions { band, order, delay, excitation: a.excitation.into(), ..IdentifyOptions::default() };
+    Ok(Config { a, axis: a.axis.into(), opts, is_ulog })
+}
+
+impl IdentifyArgs {
+    pub fn axis_name(&self) -> &'static str {
+        attune::spec::Axis::from(self.axis).name()
+    }
 }

@@ -1,13 +1,23 @@
 //! Command-line definitions (clap derive).
 
-mod identify;
-mod simulate;
-mod sweep;
+pub mod analyze;
+pub mod autopilot;
+pub mod export;
+pub mod identify;
+pub mod models;
+pub mod norm;
+pub mod outputs;
+pub mod robust;
+pub mod setup;
+pub mod simulate;
+pub mod sweep;
+pub mod tune;
 
 pub use identify::{ExcitationArg, IdentifyArgs};
 pub use simulate::SimulateArgs;
 pub use sweep::{SweepArgs, SweepFormat};
 
+pub use crate::report::ReportFormat;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -16,17 +26,6 @@ use std::path::PathBuf;
 pub enum Format {
     /// Aligned columns for people.
     Text,
-    /// JSON for scripts.
-    Json,
-}
-
-/// Output formats of `tune` and `tune analyze`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ReportFormat {
-    /// A readable report.
-    Text,
-    /// A gains file (read back by `tune analyze --gains` and `tune simulate --gains`).
-    Toml,
     /// JSON for scripts.
     Json,
 }

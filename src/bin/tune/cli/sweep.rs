@@ -1,7 +1,19 @@
 //! `tune sweep`'s arguments.
+//!
+//! The arguments, and their validation into a [`Config`] (files read, outputs checked) before any work.
 
 use super::{parse_threads, LoopArgs, SearchArgs};
+use crate::cli::setup::{load_plant, load_requirement};
+use crate::exit::{bad, bad_input};
+use crate::io::read_text;
+use anyhow::Context as _;
+use anyhow::Result;
+use attune::arch::Arch;
+use attune::spec::Requirement;
+use attune::sweep::{cases, parse_fix_set, parse_grid, Case, SweepOptions};
+use attune::tuning::TuneOptions;
 use clap::{Args, ValueEnum};
+use std::path::Path;
 use std::path::PathBuf;
 
 /// Sweep output formats.
@@ -57,4 +69,235 @@ pub struct SweepArgs {
     /// Draw the trade-off (drb.svg, js.svg) from the finished results file into DIR.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
+}
+
+/// The files `--plot DIR` writes.
+pub const FIGURES: [&str; 2] = ["drb.svg", "js.svg"];
+
+pub fn requirement_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| bad(format!("{}: cannot read directory", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            v.sort();
+            if v.is_empty() {
+                return Err(bad_input(format!("{}: no *.toml requirement files", p.display())));
+            }
+            out.extend(v);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint (std's hasher may change between Rust releases).
+pub fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+/// What produced a results file, kept beside it in `FILE.provenance.json`: `--resume` refuses
+/// to add rows from a run that differs in any of these.
+#[derive(serde::Serialize, serde::Deserialize, PartialEq, Debug)]
+pub struct Provenance {
+    pub model: String,
+    pub model_fnv: String,
+    pub cases: usize,
+    pub cases_fnv: String,
+    pub starts: usize,
+    pub seed: u64,
+    pub pade: usize,
+    pub deriv_filter: Option<f64>,
+    pub shard: Option<String>,
+    /// `--autopilot` with the hash of `--params` and the `--set` overrides.
+    #[serde(default)]
+    pub autopilot: Option<String>,
+}
+
+pub fn provenance_path(out: &Path) -> std::path::PathBuf {
+    let mut name = out.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".provenance.json");
+    out.with_file_name(name)
+}
+
+/// The validated `tune sweep`: the cases, the plant and loop they are tuned on, and the results
+/// file (checked against its provenance when resuming), all before any case runs.
+pub struct Config {
+    pub cases: Vec<Case>,
+    pub shard: (usize, usize),
+    pub format: SweepFormat,
+    pub output: PathBuf,
+    pub prov: Provenance,
+    /// The results file exists and its provenance matches: append to it.
+    pub resume: bool,
+    pub plant: attune::loops::AxisPlant,
+    pub opts: SweepOptions,
+    pub threads: usize,
+    pub plot: Option<PathBuf>,
+}
+
+/// Validates the arguments of `tune sweep`, reads its inputs and checks the results file.
+pub fn config(a: &SweepArgs) -> Result<Config> {
+    let mut inputs = vec![a.model.as_path()];
+    inputs.extend(a.lp.ap.params.as_deref());
+    crate::io::check_outputs(&[a.output.as_path()], a.plot.as_deref().map(|d| (d, &FIGURES[..])), &inputs)?;
+    let archs: Vec<Arch> = a
+        .arch
+        .split(',')
+        .map(|s| {
+            Arch::parse(s.trim()).ok_or_else(|| bad_input(format!("--arch: unknown law `{}` (cascade, pi)", s.trim())))
+        })
+        .collect::<Result<_>>()?;
+    let loaded = load_plant(&a.model)?;
+    let cfg = crate::cli::autopilot::config(&a.lp.ap)?;
+    let mut applied = match &cfg {
+        Some(c) => {
+            if archs.contains(&Arch::Pi) {
+                return Err(bad_input("--autopilot: the autopilots run the cascade law; drop pi from --arch"));
+            }
+            Some(c.apply(loaded.model.axis, &loaded.model, &a.model, false)?)
+        }
+        None => None,
+    };
+    let bases: Vec<Requirement> = if a.reqs.is_empty() {
+        vec![load_requirement(&a.req)?]
+    } else {
+        requirement_files(&a.reqs)?.iter().map(|p| load_requirement(&p.display().to_string())).collect::<Result<_>>()?
+    };
+    let grid = a.grid.iter().map(|g| parse_grid(g).with_context(|| bad("--grid"))).collect::<Result<Vec<_>>>()?;
+    let fixes = if a.fix.is_empty() { vec!["none".to_string()] } else { a.fix.clone() };
+    let fixes = fixes.iter().map(|f| parse_fix_set(f).with_context(|| bad("--fix"))).collect::<Result<Vec<_>>>()?;
+    let all = cases(&archs, &fixes, &bases, &grid).with_context(|| bad("sweep"))?;
+    let (shard_i, shard_n) = match &a.shard {
+        None => (0, 1),
+        Some(s) => {
+            let (i, n) = s.split_once('/').ok_or_else(|| bad_input(format!("--shard: expected I/N, got `{s}`")))?;
+            let (i, n): (usize, usize) = (
+                i.trim().parse().map_err(|_| bad_input(format!("--shard: `{i}` is not a number")))?,
+                n.trim().parse().map_err(|_| bad_input(format!("--shard: `{n}` is not a number")))?,
+            );
+            if n == 0 || i == 0 || i > n {
+                return Err(bad_input(format!("--shard: need 1 <= I <= N, got {i}/{n}")));
+            }
+            (i - 1, n)
+        }
+    };
+    let max = attune::lti::pade::MAX_ORDER;
+    if a.search.starts == 0 || !(1..=max).contains(&a.lp.pade) {
+        return Err(bad_input(format!("--starts must be >= 1 and --pade in 1..={max}")));
+    }
+    // Checked here, not per case (every row once read `error` for a bad N).
+    attune::tuning::Loop::paper(Arch::Cascade, a.lp.deriv_filter).with_context(|| bad("--deriv-filter"))?;
+    let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
+        SweepFormat::Jsonl
+    } else {
+        SweepFormat::Csv
+    });
+    let model_text = read_text(&a.model)?;
+    let keys: String = all.iter().map(|c| c.key.as_str()).collect::<Vec<_>>().join("\n");
+    let prov = Provenance {
+        model: a.model.display().to_string(),
+        model_fnv: format!("{:016x}", fnv(model_text.as_bytes())),
+        cases: all.len(),
+        cases_fnv: format!("{:016x}", fnv(keys.as_bytes())),
+        starts: a.search.starts,
+        seed: a.search.seed,
+        pade: a.lp.pade,
+        deriv_filter: a.lp.deriv_filter,
+        shard: a.shard.clone(),
+        autopilot: a.lp.ap.autopilot.as_ref().map(|name| {
+            let params = cfg
+                .as_ref()
+                .and_then(|c| c.params.as_ref())
+                .map(|(p, _)| format!(" params {:016x}", fnv(std::fs::read(p).unwrap_or_default().as_slice())));
+            format!("{name}{} set [{}]", params.unwrap_or_default(), a.lp.ap.set.join(","))
+        }),
+    };
+    let prov_path = provenance_path(&a.output);
+    // The output file: fresh, or resumed (when it was produced by the same run).
+    let resume = a.output.exists();
+    if resume {
+        if !a.resume {
+            return Err(bad_input(format!(
+                "{}: exists; use --resume to continue it, or remove it",
+                a.output.display()
+            )));
+        }
+        let recorded: Provenance =
+            std::fs::read_to_string(&prov_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| {
+                bad_input(format!(
+                    "{}: no readable {} beside it, so what produced its rows is unknown; not resuming",
+                    a.output.display(),
+                    prov_path.display()
+                ))
+            })?;
+        if recorded != prov {
+            let mut diff = Vec::new();
+            if recorded.model_fnv != prov.model_fnv {
+                diff.push(format!("the model ({} then, {} now, or its contents changed)", recorded.model, prov.model));
+            }
+            if (recorded.cases, &recorded.cases_fnv) != (prov.cases, &prov.cases_fnv) {
+                diff.push(format!(
+                    "the cases ({} then, {} now: --arch, --fix, --reqs or --grid)",
+                    recorded.cases, prov.cases
+                ));
+            }
+            for (name, then, now) in [
+                ("--starts", recorded.starts.to_string(), prov.starts.to_string()),
+                ("--seed", recorded.seed.to_string(), prov.seed.to_string()),
+                ("--pade", recorded.pade.to_string(), prov.pade.to_string()),
+                ("--deriv-filter", format!("{:?}", recorded.deriv_filter), format!("{:?}", prov.deriv_filter)),
+                ("--shard", format!("{:?}", recorded.shard), format!("{:?}", prov.shard)),
+                (
+                    "--autopilot",
+                    recorded.autopilot.clone().unwrap_or_else(|| "none".into()),
+                    prov.autopilot.clone().unwrap_or_else(|| "none".into()),
+                ),
+            ] {
+                if then != now {
+                    diff.push(format!("{name} ({then} then, {now} now)"));
+                }
+            }
+            return Err(bad_input(format!(
+                "{}: was produced by a different run: {}; not resuming",
+                a.output.display(),
+                diff.join(", ")
+            )));
+        }
+    }
+    let mut tune = TuneOptions { starts: a.search.starts, seed: a.search.seed, ..TuneOptions::default() };
+    let autopilot = match applied.as_mut() {
+        Some(ap) => {
+            ap.refuse_gain_overrides("tuned")?;
+            ap.bound_gains(
+                &mut tune.bounds,
+                &[None; 4],
+                crate::cli::export::torque_scale(loaded.model.input).unwrap_or(1.0),
+            );
+            for n in ap.notes() {
+                eprintln!("autopilot: {n}");
+            }
+            Some(ap.autopilot_loop()?)
+        }
+        None => None,
+    };
+    let plant = loaded.plant.clone();
+    let opts = SweepOptions { tune, pade: a.lp.pade, deriv_filter: a.lp.deriv_filter, autopilot };
+    let threads = a.threads.unwrap_or(0);
+    Ok(Config {
+        cases: all,
+        shard: (shard_i, shard_n),
+        format: fmt,
+        output: a.output.clone(),
+        prov,
+        resume,
+        plant,
+        opts,
+        threads,
+        plot: a.plot.clone(),
+    })
 }

@@ -6,11 +6,21 @@ mod text;
 
 pub use text::cause_text;
 
-use crate::cli::ReportFormat;
 use crate::fmt::num;
 use attune::spec::{Axis, GainsHeader, Requirement};
 use attune::tuning::{Analysis, Problem};
 use serde_json::Value;
+
+/// Output formats of `tune` and `tune analyze`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReportFormat {
+    /// A readable report.
+    Text,
+    /// A gains file (read back by `tune analyze --gains` and `tune simulate --gains`).
+    Toml,
+    /// JSON for scripts.
+    Json,
+}
 
 /// Below this actuator-side disk gain margin (dB, about ±30 % of motor effectiveness) a
 /// report warns.

@@ -1,6 +1,8 @@
 //! A flight log of either kind (PX4 ULog, or CSV with `--columns`) into one axis's input,
 //! output and reference, with what was read and what looks wrong.
 
+pub mod ulog;
+
 use crate::exit::{bad, bad_input};
 use crate::io::read_text;
 use anyhow::Context as _;
@@ -127,7 +129,7 @@ pub fn read_csv(path: &Path, columns: Option<&str>) -> Result<(Series, Series, O
 }
 
 pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
-    let l = crate::ulog::read(path, axis).map_err(bad_input)?;
+    let l = ulog::read(path, axis).map_err(bad_input)?;
     let mut warnings = Vec::new();
     let mut truncated = None;
     if l.dropout_ms > 0 {

@@ -1,12 +1,14 @@
 //! `tune norm`: the H∞ norm of LTI models.
+//!
+//! `run` only: the configuration is `crate::cli::norm`.
 
-use crate::cli::{Format, NormArgs};
-use crate::exit::{bad, Exit};
+use crate::cli::models::load_any_model;
+use crate::cli::norm::*;
+use crate::cli::Format;
+use crate::exit::Exit;
 use crate::fmt::num;
-use crate::models::load_any_model;
-use anyhow::Context as _;
 use anyhow::Result;
-use attune::norm::{hinf_norm, HinfOptions, Stability};
+use attune::norm::{hinf_norm, Stability};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -19,20 +21,6 @@ struct Row {
     evaluations: usize,
     /// The offending pole `[re, im]` when the model is not stable.
     unstable_pole: Option<[f64; 2]>,
-}
-
-/// The validated `tune norm`. The files are read one by one in the run: a bad one is reported
-/// and the others are still computed.
-pub struct Config<'a> {
-    files: &'a [std::path::PathBuf],
-    format: Format,
-    opts: HinfOptions,
-}
-
-/// Validates the options of `tune norm`.
-pub fn config(args: &NormArgs) -> Result<Config<'_>> {
-    let opts = HinfOptions::with_rel_tol(args.tol).with_context(|| bad("--tol"))?;
-    Ok(Config { files: &args.files, format: args.format, opts })
 }
 
 /// Computes the norm of each file and prints the table.

@@ -1,22 +1,22 @@
 //! `tune analyze`: the report for given gains.
+//!
+//! The arguments validated into a [`Config`] (files read, outputs checked) before any work.
 
-use crate::autopilot::Applied;
+use crate::cli::autopilot::Applied;
+use crate::cli::robust::{load_family, LoadedFamily};
+use crate::cli::setup::{load_plant, load_requirement, problem_of, setup_of, Loaded};
 use crate::cli::AnalyzeArgs;
-use crate::exit::{bad, bad_input, worst, Exit};
+use crate::exit::{bad, bad_input};
 use crate::io::read_text;
 use crate::output::Output;
-use crate::plots::{Plot, PlotDesign};
-use crate::report::{Report, ReportSet, Search};
-use crate::robust::{load_family, LoadedFamily};
-use crate::setup::{load_plant, load_requirement, problem_of, setup_of, Loaded};
+use crate::plots::Plot;
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
 use attune::spec::gains::parse_inline;
 use attune::spec::{GainsFile, Requirement};
-use attune::tuning::{analyze, Problem};
+use attune::tuning::Problem;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// Reads `--gains`: a file written by `tune`, or inline values. Returns the gains, the
 /// derivative filter the file was tuned with and the autopilot loop it names.
@@ -80,7 +80,7 @@ pub struct Config {
     pub entries: Vec<Entry>,
     pub req: Requirement,
     pub out: Output,
-    pub targets: Vec<(crate::emit::Format, PathBuf)>,
+    pub targets: Vec<(crate::cli::export::Format, PathBuf)>,
     pub plot: Option<Plot>,
 }
 
@@ -98,7 +98,7 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
         let mut inputs: Vec<&Path> = vec![model_path.as_path()];
         inputs.extend(gains.into_iter().chain(req).chain(compare.iter().map(|p| p.as_path())));
         inputs.extend(args.problem.lp.ap.params.as_deref());
-        let emits = crate::emit::targets_unchecked(&args.export)?;
+        let emits = crate::cli::export::targets_unchecked(&args.export)?;
         let mut outputs: Vec<&Path> = args.output.output.as_deref().into_iter().collect();
         outputs.extend(emits.iter().map(|(_, p)| p.as_path()));
         crate::io::check_outputs(
@@ -107,10 +107,10 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
             &inputs,
         )?;
     }
-    let cfg = crate::autopilot::config(&args.problem.lp.ap)?;
-    let targets = crate::emit::targets(&args.export, cfg.as_ref())?;
-    let plot = crate::plots::config(&args.plot)?;
-    let out = Output::new(&args.output);
+    let cfg = crate::cli::autopilot::config(&args.problem.lp.ap)?;
+    let targets = crate::cli::export::targets(&args.export, cfg.as_ref())?;
+    let plot = crate::cli::outputs::plot(&args.plot)?;
+    let out = crate::cli::outputs::output(&args.output);
     if args.robust && (!targets.is_empty() || plot.is_some()) {
         return Err(bad_input("--robust reports the family; --emit and --plot work without it"));
     }
@@ -133,7 +133,7 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
             return Err(bad_input("--gains is required (or --params with --autopilot for the vehicle's own gains)"));
         };
         let (_, file) = c.params.as_ref().ok_or_else(|| bad_input("--gains is required (or --params FILE)"))?;
-        let scale = crate::emit::torque_scale(loaded.model.input)
+        let scale = crate::cli::export::torque_scale(loaded.model.input)
             .map_err(anyhow::Error::msg)
             .with_context(|| bad("--params"))?;
         let (gains, missing) = ap.profile.vehicle_gains(file, scale).with_context(|| bad("--params"))?;
@@ -194,7 +194,7 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     // --emit needs an exportable law and model (a torque model needs its scale).
     if !targets.is_empty() {
         for (_, g, _) in &sets {
-            crate::emit::exportable(g.arch, loaded.model.input)
+            crate::cli::export::exportable(g.arch, loaded.model.input)
                 .map_err(|e| bad_input(format!("--emit: {}: {e}", model_path.display())))?;
         }
     }
@@ -223,90 +223,6 @@ pub fn config(args: &AnalyzeArgs) -> Result<Config> {
     Ok(Config { model_path, plants, applied, entries, req, out, targets, plot })
 }
 
-/// Analyses the validated gain sets, writes the report, the export and the figures.
-pub fn run(cfg: Config) -> Result<Exit> {
-    if let Plants::Family(lf) = &cfg.plants {
-        return crate::robust::analyze_gains(&cfg, lf);
-    }
-    let loaded = cfg.plants.nominal();
-    let model_path = &cfg.model_path;
-    let mut analyses = Vec::new();
-    let mut status = Exit::Ok;
-    for e in &cfg.entries {
-        let t0 = Instant::now();
-        let a = analyze(&e.problem, &e.gains).with_context(|| model_path.display().to_string())?;
-        // The worst status of all designs.
-        status = worst(status, crate::exit::exit_of_outcome(a.outcome()));
-        analyses.push((a, t0.elapsed().as_secs_f64()));
-    }
-    let model = model_path.display().to_string();
-    let mut set = ReportSet::new(cfg.entries.len() > 1, cfg.out.format);
-    let mut warnings_all = Vec::new();
-    for (e, (a, seconds)) in cfg.entries.iter().zip(&analyses) {
-        let warnings = Report::delay_warnings(&e.problem, a);
-        let report = Report {
-            model: &model,
-            model_name: loaded.model.name.as_deref(),
-            axis: loaded.model.axis,
-            requirement: &cfg.req,
-            problem: &e.problem,
-            analysis: a,
-            search: Search::analysis(1),
-            seconds: *seconds,
-            warnings: warnings.clone(),
-            notes: loaded.frd.iter().map(|f| f.note()).collect(),
-            measured: loaded.frd.as_ref().map(|f| f.json()),
-            extra: None,
-            autopilot: cfg.applied.as_ref().map(|a| a.section()),
-        };
-        warnings_all.extend(warnings.into_iter().map(|w| format!("{}: {w}", e.label)));
-        set.push(&e.label, &report);
-    }
-    // Gains that do not stabilise the loop, or violate J_R, are no gains file (exit 3) unless
-    // --force, which marks it UNSAFE.
-    let unsafe_gains = analyses
-        .iter()
-        .any(|(a, _)| !matches!(a.outcome(), attune::tuning::Outcome::Met | attune::tuning::Outcome::NotMet));
-    cfg.out.write(&set.render()?, unsafe_gains.then_some("the gains are unstable or violate J_R <= 1"))?;
-    for w in &warnings_all {
-        eprintln!("warning: {w}");
-    }
-    if let (false, Some(ap)) = (cfg.targets.is_empty(), &cfg.applied) {
-        let e = &cfg.entries[0];
-        let axes = [crate::emit::ExportAxis {
-            axis: ap.profile.axis,
-            gains: e.gains,
-            problem: &e.problem,
-            input: loaded.model.input,
-            applied: ap,
-            family: None,
-        }];
-        let header = vec![format!(
-            "attune {}: {} gains analysed in the {} loop on {}",
-            env!("CARGO_PKG_VERSION"),
-            e.label,
-            ap.profile.spec.autopilot.display(),
-            model_path.display()
-        )];
-        crate::emit::write(&cfg.targets, &axes, &header, None, cfg.out.force)?.finish(&mut status);
-    }
-    if let Some(plot) = &cfg.plot {
-        let designs: Vec<PlotDesign> = cfg
-            .entries
-            .iter()
-            .map(|e| PlotDesign {
-                label: e.label.clone(),
-                plant: &e.problem.plant,
-                law: e.problem.law,
-                gains: e.gains,
-                pade: e.problem.pade,
-            })
-            .collect();
-        plot.write(&designs, &cfg.req, "")?;
-    }
-    Ok(status)
-}
-
-fn stem(p: &Path) -> String {
+pub fn stem(p: &Path) -> String {
     p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| p.display().to_string())
 }

@@ -1,68 +1,24 @@
 //! `tune --robust` and `tune analyze --robust`: the family of a model file's `[uncertainty]`.
+//!
+//! `run` only: the configuration is `crate::cli::robust`.
 
-use crate::autopilot::Applied;
-use crate::cli::TuneArgs;
-use crate::exit::{bad_input, exit_of_outcome, worst, Exit};
+use crate::cli::robust::*;
+use crate::exit::{exit_of_outcome, worst, Exit};
 use crate::fmt::num;
 use crate::report::{Extra, Report, ReportSet, Search};
-use crate::setup::{
-    load_plant, load_requirement, parse_bounds, parse_fix, plant_of, problem_of, relative_to, setup_of, Loaded,
-};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Gains;
 use attune::loops::AxisPlant;
-use attune::spec::{Requirement, Uncertainty};
+use attune::spec::Requirement;
+use attune::tuning::family::Family;
 use attune::tuning::robust::{
-    dense_check, member_reports, robust_outcome, tune_robust, worst_of, DenseCheck, Family, MemberReport,
+    dense_check, member_reports, robust_outcome, tune_robust, worst_of, DenseCheck, MemberReport,
 };
 use attune::tuning::Outcome;
-use attune::tuning::{analyze, Problem, Setup, TuneOptions};
+use attune::tuning::{analyze, Setup};
 use serde_json::json;
-use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// A model file's family, loaded.
-pub struct LoadedFamily {
-    pub nominal: Loaded,
-    pub uncertainty: Uncertainty,
-    pub bases: Vec<(String, AxisPlant)>,
-}
-
-/// Loads MODEL and the further models of its `[uncertainty]`.
-pub fn load_family(path: &Path) -> Result<LoadedFamily> {
-    let nominal = load_plant(path)?;
-    let uncertainty = nominal.model.uncertainty.clone().ok_or_else(|| {
-        bad_input(format!(
-            "{}: --robust needs an [uncertainty] table in the model file (gain = [lo, hi], delay = [lo, hi] and/or models = [...])",
-            path.display()
-        ))
-    })?;
-    let name =
-        |p: &Path| p.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| p.display().to_string());
-    let mut bases = vec![(name(path), nominal.plant.clone())];
-    for m in &uncertainty.models {
-        let p = relative_to(path, m);
-        let model = crate::models::load_model(&p)?;
-        if model.uncertainty.is_some() {
-            return Err(bad_input(format!(
-                "{}: a member model cannot carry its own [uncertainty] (listed in {})",
-                p.display(),
-                path.display()
-            )));
-        }
-        if uncertainty.delay.is_some() && model.lti().is_err() {
-            return Err(bad_input(format!(
-                "{}: key `uncertainty.delay`: member {} is measured data, which carry their delay",
-                path.display(),
-                p.display()
-            )));
-        }
-        let l = plant_of(model, &p)?;
-        bases.push((name(&p), l.plant));
-    }
-    Ok(LoadedFamily { nominal, uncertainty, bases })
-}
 
 fn family<'a>(lf: &'a LoadedFamily, setup: &Setup) -> Family<'a> {
     Family { bases: &lf.bases, ranges: lf.uncertainty.ranges(), setup: setup.clone() }
@@ -201,66 +157,6 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     Extra { text, json_key: "robust", json, toml }
 }
 
-/// The validated `tune --robust`: the family, its requirement and the search.
-pub struct Config {
-    common: crate::cmd_tune::Common,
-    path: PathBuf,
-    lf: LoadedFamily,
-    req: Requirement,
-    axis: Option<attune::spec::Axis>,
-    applied: Option<Applied>,
-    setup: Setup,
-    problem: Problem,
-    opts: TuneOptions,
-}
-
-/// Validates `tune --robust` and reads the family (no tuning yet).
-pub fn config(args: &TuneArgs) -> Result<Config> {
-    let common = crate::cmd_tune::common(args)?;
-    let arch = common.arch;
-    let path = args.model.clone().ok_or_else(|| {
-        bad_input(
-            "--robust tunes one axis: give MODEL (with an [uncertainty] table); tune each axis of a vehicle in turn",
-        )
-    })?;
-    let lf = load_family(&path)?;
-    let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
-    let req = load_requirement(req_arg)?;
-    if req.disk_alpha_min.is_some() {
-        return Err(bad_input(format!(
-            "{req_arg}: [margins] disk_alpha_min is not supported with --robust yet (tune the nominal model with it, \
-             then check the family with tune analyze --robust)"
-        )));
-    }
-    let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
-    let mut applied = match &common.ap {
-        Some(c) => Some(c.apply(axis, &lf.nominal.model, &path, false)?),
-        None => None,
-    };
-    let setup = setup_of(&lf.nominal.plant, arch, &args.problem, &req, applied.as_ref())?;
-    let problem = problem_of(&setup, &path)?;
-    let fixed = parse_fix(arch, &args.fix, axis)?;
-    let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
-    if let Some(ap) = applied.as_mut() {
-        ap.refuse_gain_overrides("tuned (hold one with --fix, bound it with --bound)")?;
-        ap.bound_gains(&mut bounds, &fixed, crate::emit::torque_scale(lf.nominal.model.input).unwrap_or(1.0));
-    }
-    let opts =
-        TuneOptions { starts: args.search.starts, seed: args.search.seed, fixed, bounds, ..TuneOptions::default() };
-    // Everything an export needs is checked before the work.
-    if !common.targets.is_empty() {
-        if axis.is_none() {
-            return Err(bad_input(format!(
-                "--emit: the axis of {} is unknown: give --axis or set axis in the model file",
-                path.display()
-            )));
-        }
-        crate::emit::exportable(arch, lf.nominal.model.input)
-            .map_err(|e| bad_input(format!("--emit: {}: {e}", path.display())))?;
-    }
-    Ok(Config { common, path, lf, req, axis, applied, setup, problem, opts })
-}
-
 /// `tune --robust`: one gain set for the family.
 pub fn run(cfg: Config) -> Result<Exit> {
     let Config { common, path, lf, req, axis, applied, setup, problem, opts } = cfg;
@@ -397,7 +293,7 @@ fn plot_members(
 }
 
 /// `tune analyze --robust`: the family's figures for each gain set.
-pub fn analyze_gains(cfg: &crate::cmd_analyze::Config, lf: &LoadedFamily) -> Result<Exit> {
+pub fn analyze_gains(cfg: &crate::cli::analyze::Config, lf: &LoadedFamily) -> Result<Exit> {
     let model_str = cfg.model_path.display().to_string();
     let mut status = Exit::Ok;
     let mut set = ReportSet::new(cfg.entries.len() > 1, cfg.out.format);

@@ -201,7 +201,7 @@ fn short(msg: &str) -> String {
 
 /// The integration tests' ULog writer, for the reader's own test.
 #[cfg(test)]
-#[path = "../../../tests/it/common/ulog_writer.rs"]
+#[path = "../../../../tests/it/common/ulog_writer.rs"]
 mod ulog_writer;
 
 #[cfg(test)]

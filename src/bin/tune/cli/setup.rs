@@ -1,9 +1,9 @@
 //! Turning arguments and files into library objects.
 
+use crate::cli::models::load_model;
 use crate::cli::ProblemArgs;
 use crate::exit::{bad, bad_input};
-use crate::io::read_text;
-use crate::models::load_model;
+use crate::io::{read_text, relative_to};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::arch::Arch;
@@ -127,17 +127,8 @@ pub fn plant_of(model: Model, path: &Path) -> Result<Loaded> {
     }
 }
 
-/// `file` relative to the directory of `base` (absolute paths stay as they are).
-pub fn relative_to(base: &Path, file: &str) -> PathBuf {
-    let f = Path::new(file);
-    if f.is_absolute() {
-        return f.to_path_buf();
-    }
-    base.parent().map(|d| d.join(f)).unwrap_or_else(|| f.to_path_buf())
-}
-
 /// The loop of a run: the paper's law, or the autopilot's loop when `ap` is given.
-pub fn loop_of(arch: Arch, args: &ProblemArgs, ap: Option<&crate::autopilot::Applied>) -> Result<Loop> {
+pub fn loop_of(arch: Arch, args: &ProblemArgs, ap: Option<&crate::cli::autopilot::Applied>) -> Result<Loop> {
     match ap {
         None => Loop::paper(arch, args.lp.deriv_filter).with_context(|| bad("--deriv-filter")),
         Some(ap) => {
@@ -159,7 +150,7 @@ pub fn setup_of(
     arch: Arch,
     args: &ProblemArgs,
     req: &Requirement,
-    ap: Option<&crate::autopilot::Applied>,
+    ap: Option<&crate::cli::autopilot::Applied>,
 ) -> Result<Setup> {
     let max = attune::lti::pade::MAX_ORDER;
     if !(1..=max).contains(&args.lp.pade) {
@@ -189,7 +180,7 @@ pub fn build_problem(
     args: &ProblemArgs,
     req: &Requirement,
     model_path: &Path,
-    ap: Option<&crate::autopilot::Applied>,
+    ap: Option<&crate::cli::autopilot::Applied>,
 ) -> Result<Problem> {
     problem_of(&setup_of(plant, arch, args, req, ap)?, model_path)
 }
