@@ -167,6 +167,33 @@ fn disk_margin_matches_its_definition() {
 /// Regression: the temp-then-rename write replaced a symlink by a regular file (its target
 /// untouched) and replaced special files. A link is written through; a device is written to.
 #[cfg(unix)]
+/// Regression (issue 21, defect 6): every output of a run is written at its end, all or none.
+/// The parameter file was written, then the report's `-o /dev/full` failed (exit 4) and left
+/// it behind; the figures likewise.
+#[test]
+fn regression_a_failed_output_leaves_no_other_output_behind() {
+    if !std::path::Path::new("/dev/full").exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (params, figs) = (dir.path().join("p.params"), dir.path().join("figs"));
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "hbw", "--autopilot", "px4@1.15", "data/pitch.toml", "--emit", "px4"])
+        .arg(&params)
+        .arg("--plot")
+        .arg(&figs)
+        .args(["-o", "/dev/full"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("/dev/full") && err.contains("nothing was written"), "{err}");
+    assert!(!params.exists(), "the parameter file was written although the run failed");
+    assert!(!err.contains("wrote"), "a file was said to be written: {err}");
+    let figures = std::fs::read_dir(&figs).map(|d| d.count()).unwrap_or(0);
+    assert_eq!(figures, 0, "figures were written although the run failed");
+}
+
 #[test]
 fn regression_writes_go_through_symlinks_and_into_special_files() {
     let dir = tempfile::tempdir().unwrap();

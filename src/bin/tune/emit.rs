@@ -171,7 +171,7 @@ pub fn write(
         // `-` is standard output, as for every other output of the tool.
         crate::io::emit(Some(path), &text)?;
         if path.as_path() != std::path::Path::new("-") {
-            notes.push(format!("wrote {} ({} parameters)", path.display(), params.len()));
+            crate::io::note_written(format!("note: wrote {} ({} parameters)", path.display(), params.len()));
         }
     }
     let forced = !unsafe_why.is_empty();

@@ -36,7 +36,60 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 /// are written first, then each file to a temporary file beside it, flushed and synced; only
 /// when all of that succeeded are the temporary files renamed over their targets. A failure
 /// anywhere removes the temporary files, and no target is touched.
+///
+/// While a run's outputs are staged ([`stage`]), nothing is written here: the files join the
+/// run's batch, which [`commit`] writes in one such call when the run has succeeded.
 pub fn write_all_atomic(outputs: &[(&Path, &[u8])]) -> Result<()> {
+    {
+        let mut batch = BATCH.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(b) = batch.as_mut() {
+            for (path, contents) in outputs {
+                b.files.retain(|(p, _)| p != path);
+                b.files.push((path.to_path_buf(), contents.to_vec()));
+            }
+            return Ok(());
+        }
+    }
+    write_now(outputs)
+}
+
+/// A run's files and the notes that say they were written, held until the run ends.
+struct Batch {
+    files: Vec<(PathBuf, Vec<u8>)>,
+    notes: Vec<String>,
+}
+
+static BATCH: std::sync::Mutex<Option<Batch>> = std::sync::Mutex::new(None);
+
+/// From now on the run's files are staged, not written: all of them are written together by
+/// [`commit`] when the run succeeds, and none when it fails (an error, or a panic, leaves every
+/// target as it was). Standard output is not staged.
+pub fn stage() {
+    *BATCH.lock().unwrap_or_else(|e| e.into_inner()) = Some(Batch { files: Vec::new(), notes: Vec::new() });
+}
+
+/// Says on standard error that something was written: at once, or after [`commit`] when the
+/// run's files are staged (so that "wrote" is never said of a file that then failed).
+pub fn note_written(note: String) {
+    let mut batch = BATCH.lock().unwrap_or_else(|e| e.into_inner());
+    match batch.as_mut() {
+        Some(b) => b.notes.push(note),
+        None => eprintln!("{note}"),
+    }
+}
+
+/// Writes the staged files, all or none ([`write_all_atomic`]), then prints their notes.
+pub fn commit() -> Result<()> {
+    let Some(b) = BATCH.lock().unwrap_or_else(|e| e.into_inner()).take() else { return Ok(()) };
+    let refs: Vec<(&Path, &[u8])> = b.files.iter().map(|(p, c)| (p.as_path(), c.as_slice())).collect();
+    write_now(&refs)?;
+    for n in b.notes {
+        eprintln!("{n}");
+    }
+    Ok(())
+}
+
+fn write_now(outputs: &[(&Path, &[u8])]) -> Result<()> {
     let mut staged: Vec<(PathBuf, PathBuf, &Path)> = Vec::new();
     let cleanup = |staged: &[(PathBuf, PathBuf, &Path)]| {
         for (tmp, _, _) in staged {
@@ -119,7 +172,7 @@ fn resolve_links(path: &Path) -> Result<PathBuf> {
 /// Writes to `path`, or to standard output when `path` is `None` or `-`.
 pub fn emit(path: Option<&Path>, contents: &str) -> Result<()> {
     match path {
-        Some(p) if p != Path::new("-") => write_atomic(p, contents.as_bytes()),
+        Some(p) if p != Path::new("-") => write_all_atomic(&[(p, contents.as_bytes())]),
         _ => {
             let mut out = std::io::stdout().lock();
             out.write_all(contents.as_bytes()).map_err(|e| failure(format!("stdout: {}", lower(&e))))?;

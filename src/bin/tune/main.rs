@@ -29,7 +29,12 @@ use std::process::ExitCode;
 
 fn run() -> anyhow::Result<Exit> {
     let cli = cli::Cli::parse();
-    match &cli.command {
+    // Every file of a run is written at its end, all or none (a sweep appends its rows as they
+    // finish, so that it can resume, and writes as it goes).
+    if !matches!(cli.command, Some(cli::Command::Sweep(_))) {
+        io::stage();
+    }
+    let status = match &cli.command {
         Some(cli::Command::Norm(a)) => cmd::norm::run(cli::norm::config(a)?),
         Some(cli::Command::Analyze(a)) => cmd::analyze::run(cli::analyze::config(a)?),
         Some(cli::Command::Simulate(a)) => cmd::simulate::run(cli::simulate::config(a)?),
@@ -37,7 +42,9 @@ fn run() -> anyhow::Result<Exit> {
         Some(cli::Command::Identify(a)) => cmd::identify::run(cli::identify::config(a)?),
         None if cli.tune.robust => cmd::robust::run(cli::robust::config(&cli.tune)?),
         None => cmd::tune::run(cli::tune::config(&cli.tune)?),
-    }
+    }?;
+    io::commit()?;
+    Ok(status)
 }
 
 /// What `tune` with no arguments prints: enough to start, and where to look next.

@@ -33,7 +33,7 @@ impl Plot {
     /// Writes the figures of `designs` and says so on standard error (`what` qualifies them).
     pub fn write(&self, designs: &[PlotDesign], req: &Requirement, what: &str) -> Result<()> {
         let files = write_plots(&self.dir, designs, req, self.step)?;
-        eprintln!("wrote {} figures to {}{what}", files.len(), self.dir.display());
+        crate::io::note_written(format!("wrote {} figures to {}{what}", files.len(), self.dir.display()));
         Ok(())
     }
 }

@@ -127,11 +127,11 @@ pub fn run(c: Config) -> Result<Exit> {
         let refs: Vec<(&Path, &[u8])> = outputs.iter().map(|(p, c)| (p.as_path(), c.as_slice())).collect();
         crate::io::write_all_atomic(&refs)?;
         if let Some(dir) = &a.plot {
-            eprintln!(
+            crate::io::note_written(format!(
                 "wrote {} to {}",
                 if id.validation.is_empty() { "bode.svg" } else { "bode.svg, validation.svg" },
                 dir.display()
-            );
+            ));
         }
     }
     let out = match a.format {
