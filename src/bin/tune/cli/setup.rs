@@ -144,6 +144,15 @@ pub fn loop_of(arch: Arch, args: &ProblemArgs, ap: Option<&crate::cli::autopilot
     }
 }
 
+/// `--pade`: an order the library's Padé approximant has (checked before any work).
+pub fn check_pade(order: usize) -> Result<()> {
+    let max = attune::lti::pade::MAX_ORDER;
+    if !(1..=max).contains(&order) {
+        return Err(bad_input(format!("--pade: order {order} is outside 1..={max}")));
+    }
+    Ok(())
+}
+
 /// The setup of a run (`--pade` checked).
 pub fn setup_of(
     plant: &AxisPlant,
@@ -152,10 +161,7 @@ pub fn setup_of(
     req: &Requirement,
     ap: Option<&crate::cli::autopilot::Applied>,
 ) -> Result<Setup> {
-    let max = attune::lti::pade::MAX_ORDER;
-    if !(1..=max).contains(&args.lp.pade) {
-        return Err(bad_input(format!("--pade: order {} is outside 1..={max}", args.lp.pade)));
-    }
+    check_pade(args.lp.pade)?;
     let mut setup = Setup::new(plant.clone(), loop_of(arch, args, ap)?, req.ws, req.wr, args.lp.pade);
     setup.disk_alpha_min = req.disk_alpha_min;
     Ok(setup)

@@ -186,10 +186,10 @@ pub fn config(a: &SweepArgs) -> Result<Config> {
             (i - 1, n)
         }
     };
-    let max = attune::lti::pade::MAX_ORDER;
-    if a.search.starts == 0 || !(1..=max).contains(&a.lp.pade) {
-        return Err(bad_input(format!("--starts must be >= 1 and --pade in 1..={max}")));
+    if a.search.starts == 0 {
+        return Err(bad_input("--starts must be >= 1"));
     }
+    crate::cli::setup::check_pade(a.lp.pade)?;
     // Checked here, not per case (every row once read `error` for a bad N).
     attune::tuning::Loop::paper(Arch::Cascade, a.lp.deriv_filter).with_context(|| bad("--deriv-filter"))?;
     let fmt = a.format.unwrap_or(if a.output.extension().is_some_and(|e| e == "jsonl") {
