@@ -61,6 +61,10 @@ pub struct MemberReport {
     pub omega_t_rad_s: Option<f64>,
     /// Closed loop stable.
     pub stable: bool,
+    /// The symmetric disk margin with the exact delay (`None`: no finite margin).
+    pub disk_alpha: Option<f64>,
+    /// It meets the requirement's `disk_alpha_min` (true without one).
+    pub disk_ok: bool,
     /// This member sets the worst `J_S`.
     pub active_js: bool,
     /// This member sets the worst `J_R`.
@@ -98,12 +102,14 @@ pub fn worst_of(members: &[MemberReport]) -> (f64, f64) {
 }
 
 /// The robust [`Outcome`] of a gain set: over the synthesis members and the dense re-check
-/// together, unstable if any loop is, infeasible if any `J_R > 1`, met when every `J_S ≤ 1`.
+/// together, unstable if any loop is, infeasible if any `J_R > 1` (or, with a disk-margin
+/// requirement, any member's margin below it: the check's constraint includes `J_D`), met when
+/// every `J_S ≤ 1`.
 pub fn robust_outcome(members: &[MemberReport], check: &DenseCheck) -> Outcome {
     let (js, jr) = worst_of(members);
     if !(check.all_stable && members.iter().all(|m| m.stable)) {
         Outcome::Unstable
-    } else if jr.max(check.worst_jr) > 1.0 + FEAS_TOL {
+    } else if jr.max(check.worst_jr) > 1.0 + FEAS_TOL || members.iter().any(|m| !m.disk_ok) {
         Outcome::Infeasible
     } else if js.max(check.worst_js) > 1.0 {
         Outcome::NotMet
@@ -178,6 +184,8 @@ pub fn member_reports(family: &Family, members: &[MemberSpec], gains: &Gains) ->
                 drb_rad_s: a.metrics.drb_rad_s,
                 omega_t_rad_s: a.metrics.omega_t_rad_s,
                 stable: a.stable,
+                disk_alpha: a.metrics.disk_alpha,
+                disk_ok: a.disk_ok,
                 active_js: false,
                 active_jr: false,
             })
@@ -304,9 +312,10 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
         // by the sampled loop, W_R is scaled by the measured ratio (J_R is linear in W_R).
         if joining.is_empty() && best.feasible && check.worst_jr > 1.0 + FEAS_TOL && round < MAX_ROUNDS + FIX_ROUNDS {
             let parts = super::worst_case::member_parts(judge, &check.worst_jr_spec, &gains)?;
-            let pade_jr = parts.pade.map_or(f64::INFINITY, |v| v.1);
-            let exact = parts.exact.1;
-            let continuous = pade_jr.max(exact);
+            // The constraint: J_R, and the disk channel with a disk-margin requirement.
+            let (disk_pade, disk_exact) = parts.disk.unwrap_or((0.0, 0.0));
+            let pade_jr = parts.pade.map_or(f64::INFINITY, |v| v.1.max(disk_pade));
+            let exact = parts.exact.1.max(disk_exact);
             if exact > pade_jr * (1.0 + FEAS_TOL)
                 && exact > 1.0 + FEAS_TOL
                 && synth.setup.pade < crate::lti::pade::MAX_ORDER
@@ -314,6 +323,8 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
                 synth.setup.pade = (synth.setup.pade + 2).min(crate::lti::pade::MAX_ORDER);
                 continue;
             }
+            // J_R alone for the sampled loop's ratio (the disk channel does not scale with W_R).
+            let continuous = parts.pade.map_or(f64::INFINITY, |v| v.1).max(parts.exact.1);
             if let Some(f) =
                 parts.sampled.filter(|f| f.stable && f.jr > continuous && parts.pade.is_some() && continuous > 0.0)
             {
@@ -324,6 +335,7 @@ pub fn tune_robust(family: &Family, opts: &TuneOptions) -> Result<RobustResult> 
         }
         if joining.is_empty() {
             let met = best.feasible
+                && members.iter().all(|m| m.disk_ok)
                 && worst_js <= 1.0
                 && check.all_stable
                 && check.worst_js <= 1.0

@@ -63,13 +63,21 @@ pub struct MemberParts {
     pub exact: (f64, f64),
     /// The loop as the autopilot samples it, where it does.
     pub sampled: Option<crate::loops::sampled::SampledFigures>,
+    /// With a disk-margin requirement: the disk channel `J_D = α_min ‖S − ½‖∞` on the Padé
+    /// model (certified) and with the exact delay.
+    pub disk: Option<(f64, f64)>,
 }
 
 impl MemberParts {
-    /// `(J_S, J_R)`: the worst of the parts (`∞` if a loop is unstable).
+    /// `(J_S, constraint)`: the worst of the parts (`∞` if a loop is unstable). The constraint
+    /// is `J_R`, or, with a disk-margin requirement, `max(J_R, J_D)`, as the optimiser takes it:
+    /// either above 1 makes the member infeasible.
     pub fn worst(&self) -> (f64, f64) {
         let Some((js, jr)) = self.pade else { return (f64::INFINITY, f64::INFINITY) };
         let (mut js, mut jr) = (js.max(self.exact.0), jr.max(self.exact.1));
+        if let Some((pade, exact)) = self.disk {
+            jr = jr.max(pade).max(exact);
+        }
         if let Some(f) = &self.sampled {
             if !f.stable {
                 return (f64::INFINITY, f64::INFINITY);
@@ -86,18 +94,22 @@ pub fn member_parts(family: &Family, m: &MemberSpec, gains: &Gains) -> Result<Me
     let p = family.problem(m)?;
     let n = p.norms(&gains.values, &[], &[])?;
     if !n.stable {
-        return Ok(MemberParts { pade: None, exact: (f64::INFINITY, f64::INFINITY), sampled: None });
+        return Ok(MemberParts { pade: None, exact: (f64::INFINITY, f64::INFINITY), sampled: None, disk: None });
     }
-    let exact = p.exact_norms(&gains.values)?;
+    let (ejs, ejr, ejd) = p.exact_norms_with_disk(&gains.values)?;
+    let exact = (ejs, ejr);
+    let disk = p.disk_alpha_min.map(|_| (n.jd.value, ejd));
     let sampled = match &p.sampled {
         Some(c) => Some(c.sampling.evaluate(&c.plant, &gains.values, &p.ws, &p.wr)?),
         None => None,
     };
-    Ok(MemberParts { pade: Some((n.js.value, n.jr.value)), exact, sampled })
+    Ok(MemberParts { pade: Some((n.js.value, n.jr.value)), exact, sampled, disk })
 }
 
 /// `(J_S, J_R)` of one member: the worst of the Padé model's certified norms, the exact delay's
-/// and, where the autopilot samples the loop, the sampled loop's (`∞` if unstable).
+/// and, where the autopilot samples the loop, the sampled loop's (`∞` if unstable); with a
+/// disk-margin requirement the second figure is the constraint `max(J_R, J_D)`
+/// ([`MemberParts::worst`]).
 pub fn member_figures(family: &Family, m: &MemberSpec, gains: &Gains) -> Result<(f64, f64)> {
     Ok(member_parts(family, m, gains)?.worst())
 }

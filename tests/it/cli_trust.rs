@@ -420,9 +420,79 @@ fn disk_margin_requirement_is_enforced() {
     let out = tune().args(["--arch", "cascade", "--req", r, "data/pitch.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("margins.disk_alpha_min"));
+}
+
+/// Issue 22: `--robust` takes `[margins] disk_alpha_min` (it was refused). Every member, between
+/// the samples too, keeps the margin with the exact delay: checked here on an independent 21×21
+/// grid of the ranges with the cascade's sensitivity written out from the plant's polynomials
+/// (S = (1 + C_ω G)/(1 + C_ω G + K_R PI G/s), α = 1/‖S − ½‖∞).
+#[test]
+fn robust_designs_keep_a_required_disk_margin_over_the_ranges() {
+    use attune::linalg::C64;
+    let dir = tempfile::tempdir().unwrap();
+    let req = dir.path().join("disk.toml");
+    let base = std::fs::read_to_string("configs/hbw.toml").unwrap();
     std::fs::write(&req, format!("{base}\n[margins]\ndisk_alpha_min = 0.9\n")).unwrap();
-    let out = tune().args(["--robust", "--arch", "cascade", "--req", r, "data/pitch-uncertain.toml"]).output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    let r = req.to_str().unwrap();
+    let (_, plain) = tune_json(&["--robust", "--arch", "cascade", "--req", "hbw", "data/pitch-uncertain.toml"]);
+    let plain_min = plain["robust"]["members"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["disk_alpha"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(plain_min < 0.9, "without the requirement a member already has α = {plain_min}: the test proves nothing");
+    let (code, v) = tune_json(&["--robust", "--arch", "cascade", "--req", r, "data/pitch-uncertain.toml"]);
+    assert!(matches!(code, Some(0) | Some(1)), "{v}");
+    let members = v["robust"]["members"].as_array().unwrap();
+    assert!(members.iter().all(|m| m["disk_ok"] == true), "{members:?}");
+    let reported_min = members.iter().map(|m| m["disk_alpha"].as_f64().unwrap()).fold(f64::INFINITY, f64::min);
+    assert_eq!(v["robust"]["check"]["search"]["all_stable"], true);
+    assert!(v["robust"]["check"]["worst_jr"].as_f64().unwrap() <= 1.0 + 1e-6);
+    let g = |k: &str| v["gains"][k].as_f64().unwrap();
+    let (kp, ki, kd, kr) = (g("kp"), g("ki"), g("kd"), g("kr"));
+    let (num, den) = ([9216.69, 23244.8], [1.0, 20.8856, 110.458, 860.449]);
+    let poly = |c: &[f64], s: C64| c.iter().fold(C64::new(0.0, 0.0), |a, &x| a * s + x);
+    let alpha_at = |gain: f64, tau: f64| {
+        let val = |w: f64| {
+            let s = C64::new(0.0, w);
+            let gp = poly(&num, s) / poly(&den, s) * gain * C64::from_polar(1.0, -w * tau);
+            let pi = kp + ki / s;
+            let inner = 1.0 + pi * gp + kd * s * gp;
+            (inner / (inner + pi * gp * kr / s) - 0.5).norm()
+        };
+        let grid: Vec<f64> = (0..1500).map(|i| 0.01 * 1e6f64.powf(i as f64 / 1499.0)).collect();
+        let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
+        let mut peak = vals.iter().cloned().fold(0.0, f64::max);
+        for k in 1..grid.len() - 1 {
+            if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
+                // Golden-section refinement between the neighbours.
+                let (mut a, mut b) = (grid[k - 1], grid[k + 1]);
+                let phi = 0.5 * (5f64.sqrt() - 1.0);
+                for _ in 0..60 {
+                    let (c, d) = (b - phi * (b - a), a + phi * (b - a));
+                    if val(c) > val(d) {
+                        b = d;
+                    } else {
+                        a = c;
+                    }
+                }
+                peak = peak.max(val(0.5 * (a + b)));
+            }
+        }
+        1.0 / peak
+    };
+    let mut worst = f64::INFINITY;
+    for i in 0..21 {
+        for j in 0..21 {
+            let gain = 0.8 + 0.4 * i as f64 / 20.0;
+            let tau = 0.0034715 + (0.0104145 - 0.0034715) * j as f64 / 20.0;
+            worst = worst.min(alpha_at(gain, tau));
+        }
+    }
+    eprintln!("independent 21x21 grid: smallest disk margin {worst:.9}; reported smallest member {reported_min:.9}");
+    assert!(worst >= 0.9 * (1.0 - 1e-6), "a member between the samples has α = {worst} < 0.9");
+    assert!((worst - reported_min).abs() < 1e-6, "the grid's {worst} is far from the members' {reported_min}");
 }
 
 #[test]

@@ -107,37 +107,59 @@ impl Problem {
             // The data are the exact response; nothing lies between the points.
             return Ok(self.grid_norms(gains));
         }
+        let v = self.exact_peaks(gains, &[Channel::Sensitivity, Channel::Control])?;
+        Ok((v[0], v[1]))
+    }
+
+    /// `J_S`, `J_R` and the disk channel `J_D = α_min ‖S − ½‖∞` with the exact delay, as
+    /// [`Problem::exact_norms`] (`J_D` is 0 without a disk-margin requirement).
+    pub fn exact_norms_with_disk(&self, gains: &[f64; 4]) -> Result<(f64, f64, f64)> {
+        if self.disk_alpha_min.is_none() {
+            let (js, jr) = self.exact_norms(gains)?;
+            return Ok((js, jr, 0.0));
+        }
+        if let Evaluation::Measured { .. } = self.evaluation {
+            let (js, jr) = self.grid_norms(gains);
+            let mut resp = self.plant.angle_response(DelayModel::Exact)?;
+            let jd = self.grid.iter().map(|&w| self.peak_value(&mut resp, Channel::Disk, gains, w)).fold(0.0, f64::max);
+            return Ok((js, jr, jd));
+        }
+        let v = self.exact_peaks(gains, &[Channel::Sensitivity, Channel::Control, Channel::Disk])?;
+        Ok((v[0], v[1], v[2]))
+    }
+
+    /// The peaks of `channels` with the exact delay on a dense grid, refined at every local
+    /// maximum; the plant and the loop are evaluated once per grid frequency for all of them.
+    fn exact_peaks(&self, gains: &[f64; 4], channels: &[Channel]) -> Result<Vec<f64>> {
         let mut exact = self.plant.angle_response(DelayModel::Exact)?;
         let lo = self.grid[0] / 10.0;
         let hi = self.grid[self.grid.len() - 1] * 10.0;
         let grid = log_grid(lo, hi, 4000);
         let step = (grid[1] / grid[0]).ln();
-        let mut res = [0.0f64; 2];
-        // The plant and the loop are evaluated once per grid frequency for both channels.
-        let channels = [Channel::Sensitivity, Channel::Control];
-        let mut both: [Vec<f64>; 2] = [Vec::with_capacity(grid.len()), Vec::with_capacity(grid.len())];
+        let mut vals: Vec<Vec<f64>> = channels.iter().map(|_| Vec::with_capacity(grid.len())).collect();
         for &w in &grid {
             let s = C64::new(0.0, w);
             let lp = crate::loops::loop_point(&self.law, gains, s, exact.eval(s));
             for (slot, &ch) in channels.iter().enumerate() {
-                both[slot].push(crate::linalg::cabs(self.weighted_at(ch, &lp, s)));
+                vals[slot].push(crate::linalg::cabs(self.weighted_at(ch, &lp, s)));
             }
         }
-        for (slot, ch) in channels.into_iter().enumerate() {
+        let mut res = Vec::with_capacity(channels.len());
+        for (slot, &ch) in channels.iter().enumerate() {
             let mut f =
                 |w: f64| crate::linalg::cabs(self.weighted(ch, gains, C64::new(0.0, w), exact.eval(C64::new(0.0, w))));
-            let vals = std::mem::take(&mut both[slot]);
-            let mut best = vals.iter().cloned().fold(0.0, f64::max);
+            let v = &vals[slot];
+            let mut best = v.iter().cloned().fold(0.0, f64::max);
             for k in 1..grid.len() - 1 {
-                if vals[k] >= vals[k - 1] && vals[k] > vals[k + 1] {
-                    let (_, v, _) = refine_peak(&mut f, grid[k], 0.5 * step);
-                    best = best.max(v);
+                if v[k] >= v[k - 1] && v[k] > v[k + 1] {
+                    let (_, p, _) = refine_peak(&mut f, grid[k], 0.5 * step);
+                    best = best.max(p);
                 }
             }
             // Limits at both ends of the axis.
             best = best.max(f(hi * 1e3));
-            res[slot] = best;
+            res.push(best);
         }
-        Ok((res[0], res[1]))
+        Ok(res)
     }
 }

@@ -82,12 +82,6 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
     let lf = load_family(&path)?;
     let req_arg = args.problem.req.as_deref().ok_or_else(|| bad_input("--req is required (hbw, lbw or a file)"))?;
     let req = load_requirement(req_arg)?;
-    if req.disk_alpha_min.is_some() {
-        return Err(bad_input(format!(
-            "{req_arg}: [margins] disk_alpha_min is not supported with --robust yet (tune the nominal model with it, \
-             then check the family with tune analyze --robust)"
-        )));
-    }
     let axis = args.export.axis.map(Into::into).or(lf.nominal.model.axis);
     let mut applied = match &common.ap {
         Some(c) => Some(c.apply(axis, &lf.nominal.model, &path, false)?),

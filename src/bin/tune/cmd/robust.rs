@@ -63,8 +63,17 @@ fn table(members: &[MemberReport]) -> String {
 }
 
 /// The robust section of a report.
-fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds: usize, added: &[String]) -> Extra {
+fn extra(
+    lf: &LoadedFamily,
+    members: &[MemberReport],
+    check: &DenseCheck,
+    rounds: usize,
+    added: &[String],
+    disk_alpha_min: Option<f64>,
+) -> Extra {
     let (js, jr) = worst_of(members);
+    // With a disk-margin requirement the checks' constraint is max(J_R, J_D), J_D = α_min/α.
+    let c = if disk_alpha_min.is_some() { "max(J_R, J_D)" } else { "J_R" };
     let outcome = robust_outcome(members, check);
     let met = outcome == Outcome::Met;
     let who = |f: fn(&MemberReport) -> bool| members.iter().find(|m| f(m)).map_or("", |m| m.label.as_str()).to_string();
@@ -77,7 +86,7 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     );
     text += &table(members);
     text += &format!(
-        "re-check   {} members ({} points per range) and the range search: worst J_S {} ({}), worst J_R {} ({}), {}\n",
+        "re-check   {} members ({} points per range) and the range search: worst J_S {} ({}), worst {c} {} ({}), {}\n",
         check.members,
         lf.uncertainty.check_samples,
         num(check.worst_js, 6),
@@ -89,10 +98,14 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
     if let Some(r) = &check.search {
         let holds = r.all_stable && r.worst_jr <= 1.0 + attune::tuning::FEAS_TOL;
         text += &format!(
-            "ranges     {}: worst J_S {} ({}), worst J_R {} ({}); by compass searches over the continuous ranges \
+            "ranges     {}: worst J_S {} ({}), worst {c} {} ({}); by compass searches over the continuous ranges \
              from {} starts (every corner and the grid's worst points), {} evaluations; each figure the worst of the \
              Padé model's, the exact delay's{}\n",
-            if holds { "J_R <= 1 certified over the ranges" } else { "J_R <= 1 NOT certified over the ranges" },
+            if holds {
+                format!("{c} <= 1 certified over the ranges")
+            } else {
+                format!("{c} <= 1 NOT certified over the ranges")
+            },
             num(r.worst_js, 6),
             r.worst_js_member,
             num(r.worst_jr, 6),
@@ -120,14 +133,32 @@ fn extra(lf: &LoadedFamily, members: &[MemberReport], check: &DenseCheck, rounds
         text +=
             &format!("           the re-check added {} to the synthesis family ({rounds} rounds)\n", added.join("; "));
     }
+    let low_disk = members
+        .iter()
+        .filter(|m| m.stable)
+        .min_by(|a, b| a.disk_alpha.unwrap_or(0.0).total_cmp(&b.disk_alpha.unwrap_or(0.0)));
+    if let (Some(a_min), Some(m)) = (disk_alpha_min, low_disk) {
+        text += &format!(
+            "disk       smallest member disk margin α = {} ({}), required {}\n",
+            m.disk_alpha.map_or("none".into(), |d| num(d, 4)),
+            m.label,
+            num(a_min, 4)
+        );
+    }
     let status = match outcome {
         Outcome::Met => {
             "robust requirement met on every member (worst J_S <= 1, worst J_R <= 1, all stable)".to_string()
         }
         Outcome::Unstable => "robust requirement NOT met: some member is unstable".to_string(),
-        Outcome::Infeasible => {
-            format!("robust requirement NOT met: worst J_R = {} > 1", num(jr.max(check.worst_jr), 6))
-        }
+        Outcome::Infeasible => match members.iter().find(|m| !m.disk_ok) {
+            Some(m) => format!(
+                "robust requirement NOT met: member {} has disk margin α = {} below the required {}",
+                m.label,
+                m.disk_alpha.map_or("none".into(), |d| num(d, 4)),
+                num(disk_alpha_min.unwrap_or(0.0), 4)
+            ),
+            None => format!("robust requirement NOT met: worst {c} = {} > 1", num(jr.max(check.worst_jr), 6)),
+        },
         Outcome::NotMet => format!("robust requirement NOT met: worst J_S = {} > 1", num(js.max(check.worst_js), 6)),
     };
     text += &format!("robust     {status}\n");
@@ -207,7 +238,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
         warnings,
         notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
         measured: lf.nominal.frd.as_ref().map(|f| f.json()),
-        extra: Some(extra(&lf, &res.members, &res.check, res.rounds, &res.added)),
+        extra: Some(extra(&lf, &res.members, &res.check, res.rounds, &res.added, req.disk_alpha_min)),
         autopilot: applied.as_ref().map(|a| a.section()),
     };
     // Infeasible when any member, of the synthesis family or of the re-check, violates J_R or
@@ -318,7 +349,7 @@ pub fn analyze_gains(cfg: &crate::cli::analyze::Config, lf: &LoadedFamily) -> Re
             warnings: Report::delay_warnings(&e.problem, &a),
             notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),
             measured: lf.nominal.frd.as_ref().map(|f| f.json()),
-            extra: Some(extra(lf, &members, &check, 0, &[])),
+            extra: Some(extra(lf, &members, &check, 0, &[], e.problem.disk_alpha_min)),
             autopilot: applied.map(|a| a.section()),
         };
         set.push(&e.label, &report);
