@@ -65,26 +65,28 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
     let [ang, p, i, d] = gain_map(axis);
     let yaw = axis == Axis::Yaw;
     let old = version == "4.4";
-    let ang_max = if yaw && old { 6.0 } else { 12.0 };
     let (p_def, p_range) = if yaw { (0.18, (0.1, Some(2.5))) } else { (0.135, (0.01, Some(0.5))) };
     let (i_def, i_range) = if yaw { (0.018, (0.01, Some(1.0))) } else { (0.135, (0.01, Some(2.0))) };
     let (d_def, d_max) = if yaw { (0.0, 0.02) } else { (0.0036, 0.05) };
     let fltd = if yaw && old { 0.0 } else { 20.0 };
     let flte = if yaw { 2.5 } else { 0.0 };
+    // AC_AttitudeControl_Multi.cpp's @Range (the same in 4.4.4, 4.5.7 and 4.6.3); 0 turns a
+    // filter off and is accepted too (4.4 ships yaw FLTD = 0).
     let (fltt_range, flte_range, fltd_range) = if yaw {
-        ((1.0, Some(50.0)), (0.0, Some(20.0)), (0.0, Some(50.0)))
+        ((1.0, Some(50.0)), (0.0, Some(20.0)), (5.0, Some(50.0)))
     } else {
-        ((0.0, Some(100.0)), (0.0, Some(100.0)), (0.0, Some(100.0)))
+        ((5.0, Some(100.0)), (0.0, Some(100.0)), (5.0, Some(100.0)))
     };
     vec![
-        setting(&ang, 4.5, "1/s", Role::Gain, (3.0, Some(ang_max))),
+        // ATC_ANG_*_P: 3-12 on every axis and release (6 is ArduSub's yaw maximum).
+        setting(&ang, 4.5, "1/s", Role::Gain, (3.0, Some(12.0))),
         setting(&p, p_def, "s/rad", Role::Gain, p_range),
         setting(&i, i_def, "1/rad", Role::Gain, i_range),
         setting(&d, d_def, "s²/rad", Role::Gain, (0.0, Some(d_max))),
         setting(&rat(axis, "FF"), 0.0, "s/rad", Role::Reference, (0.0, Some(0.5))),
-        setting(&rat(axis, "FLTT"), 20.0, "Hz", Role::Loop, fltt_range),
-        setting(&rat(axis, "FLTE"), flte, "Hz", Role::Loop, flte_range),
-        setting(&rat(axis, "FLTD"), fltd, "Hz", Role::Loop, fltd_range),
+        setting(&rat(axis, "FLTT"), 20.0, "Hz", Role::Loop, fltt_range).off_at_zero(),
+        setting(&rat(axis, "FLTE"), flte, "Hz", Role::Loop, flte_range).off_at_zero(),
+        setting(&rat(axis, "FLTD"), fltd, "Hz", Role::Loop, fltd_range).off_at_zero(),
         setting("INS_GYRO_FILTER", 20.0, "Hz", Role::Loop, (0.0, Some(256.0))),
         setting("SCHED_LOOP_RATE", 400.0, "Hz", Role::Loop, (50.0, Some(2000.0))),
         setting("compute_delay_ms", 0.0, "ms", Role::Loop, (0.0, Some(50.0))),

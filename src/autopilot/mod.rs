@@ -71,6 +71,33 @@ pub struct Setting {
     pub role: Role,
     /// The documented range `[lo, hi]` (`None`: unbounded above).
     pub range: (f64, Option<f64>),
+    /// 0 is accepted outside the range and means "off" (ArduPilot's `AC_PID` filters: a
+    /// cutoff of 0 disables the filter, and Copter 4.4 ships yaw `FLTD = 0` below its own
+    /// documented minimum of 5 Hz).
+    pub zero_is_off: bool,
+}
+
+impl Setting {
+    /// `value` is within the documented range (or 0 where 0 means off).
+    pub fn accepts(&self, value: f64) -> bool {
+        (self.zero_is_off && value == 0.0) || (value >= self.range.0 && self.range.1.is_none_or(|hi| value <= hi))
+    }
+
+    /// The documented range as text, with "or 0 (off)" where 0 is accepted.
+    pub fn range_text(&self) -> String {
+        let r = range_text(self.range);
+        if self.zero_is_off {
+            format!("{r} or 0 (off)")
+        } else {
+            r
+        }
+    }
+
+    /// 0 is accepted and means off ([`Setting::zero_is_off`]).
+    pub(crate) fn off_at_zero(mut self) -> Setting {
+        self.zero_is_off = true;
+        self
+    }
 }
 
 /// Which of the profile's elements the model's response already contains (a model identified
@@ -216,10 +243,10 @@ impl Profile {
         if !(value.is_finite() && value >= 0.0) {
             return Err(Error::InvalidArgument(format!("{name} = {value} must be finite and >= 0")));
         }
-        if value < s.range.0 || s.range.1.is_some_and(|hi| value > hi) {
+        if !s.accepts(value) {
             return Err(Error::InvalidArgument(format!(
                 "{name} = {value} is outside its documented range {}",
-                range_text(s.range)
+                s.range_text()
             )));
         }
         if params::INTEGER_PARAMS.contains(&name) && value.fract() != 0.0 {
@@ -237,14 +264,13 @@ impl Profile {
     /// The loop the profile describes; `included` names what the model already contains.
     pub fn loop_model(&self, included: Included) -> Result<LoopModel> {
         for s in &self.settings {
-            let outside = s.value < s.range.0 || s.range.1.is_some_and(|hi| s.value > hi);
-            if outside && s.role != Role::Gain {
+            if !s.accepts(s.value) && s.role != Role::Gain {
                 return Err(Error::InvalidArgument(format!(
                     "{} = {} {} is outside its documented range {}",
                     s.name,
                     crate::fmt_short(s.value, 6),
                     s.unit,
-                    range_text(s.range)
+                    s.range_text()
                 )));
             }
         }
@@ -409,7 +435,7 @@ pub(crate) fn rad(hz: f64) -> f64 {
 
 /// A setting with the release's default.
 pub(crate) fn setting(name: &str, value: f64, unit: &'static str, role: Role, range: (f64, Option<f64>)) -> Setting {
-    Setting { name: name.to_string(), value, unit, source: Source::Default, role, range }
+    Setting { name: name.to_string(), value, unit, source: Source::Default, role, range, zero_is_off: false }
 }
 
 #[cfg(test)]

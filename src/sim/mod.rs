@@ -88,6 +88,9 @@ pub struct Sample {
     pub saturated: bool,
     /// Geodesic distance between the raw reference and the attitude (rad).
     pub error: f64,
+    /// Geodesic distance between the filtered reference and the attitude (rad): the tracking
+    /// error on SO(3), free of the Euler angles' flips near 90° of pitch.
+    pub tracking: f64,
 }
 
 /// Step-like figures of one axis.
@@ -121,6 +124,10 @@ pub struct SimResult {
     pub max_det_error: f64,
     /// Geodesic distance from the final reference at the end (deg).
     pub final_error_deg: f64,
+    /// RMS over the run of the geodesic distance between the filtered reference and the
+    /// attitude (deg): the tracking error beside the per-axis Euler-angle figures, which flip
+    /// through 90° of pitch.
+    pub tracking_rms_deg: f64,
     /// Time after the command until the geodesic error stays below 2 % of the commanded
     /// rotation (s), for steps and rotations.
     pub settling_time_s: Option<f64>,
@@ -288,7 +295,7 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         if ctrl.rate_limited() {
             limited_steps += 1;
         }
-        let rd = scenario.attitude(t);
+        let rd = scenario.attitude_in_step(t, h, 0.0);
         samples.push(Sample {
             t,
             reference: euler_zyx(&rd),
@@ -298,6 +305,7 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
             torque: [tau[0], tau[1], tau[2]],
             saturated: sat,
             error: log(&(rd.transpose() * r)).norm(),
+            tracking: log(&(filt.r.transpose() * r)).norm(),
         });
         max_orth = max_orth.max(orthonormality_error(&r));
         max_det = max_det.max((r.determinant() - 1.0).abs());
@@ -320,7 +328,7 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         wg += (f0 + f1) * (h / 2.0);
         let w_next = w_lin_next + wg;
         r = kinematics_step(&r, h, |s| w + (w_next - w) * (s / h));
-        filt.step(h, |s| scenario.attitude(t + s));
+        filt.step(h, |s| scenario.attitude_in_step(t, h, s));
     }
     let axes_summary = summarise(scenario, &samples);
     let last = samples.last().expect("at least one sample");
@@ -344,6 +352,9 @@ pub fn simulate(axes: &[AxisModel; 3], gains: LawGains, scenario: &Scenario, opt
         max_orthonormality_error: max_orth,
         max_det_error: max_det,
         final_error_deg: last.error.to_degrees(),
+        tracking_rms_deg: (samples.iter().map(|s| s.tracking * s.tracking).sum::<f64>() / samples.len() as f64)
+            .sqrt()
+            .to_degrees(),
         settling_time_s: settling,
         saturated_fraction: saturated_steps as f64 / samples.len() as f64,
         rate_limited_fraction: limited_steps as f64 / samples.len() as f64,

@@ -76,10 +76,10 @@ impl Scenario {
             }
             Scenario::Sweep { axes, amplitude, w1, w2, length, t0 } => {
                 let s = t - t0;
-                let a = if s < 0.0 || s > *length {
+                let k = (w2 / w1).ln() / length;
+                let a = if s < 0.0 || s > sweep_end(*w1, k, *length) {
                     0.0
                 } else {
-                    let k = (w2 / w1).ln() / length;
                     amplitude * (w1 / k * ((k * s).exp() - 1.0)).sin()
                 };
                 euler_on(axes, a)
@@ -91,6 +91,25 @@ impl Scenario {
                     Matrix3::identity()
                 }
             }
+        }
+    }
+
+    /// Whether the reference jumps (steps, doublets, rotations): the simulation then holds it
+    /// over each step, so that an edge enters the reference filter at the step it falls on
+    /// (a Runge–Kutta stage at the step's end once let it in a sixth of a step early, on the
+    /// edges that rounding put just inside the step).
+    pub fn is_piecewise_constant(&self) -> bool {
+        !matches!(self, Scenario::Sweep { .. })
+    }
+
+    /// The raw reference over the step that starts at `t`, at `s` into it: held at the
+    /// step's start for a piecewise-constant reference (an edge within a millionth of a step of
+    /// the start counts as reached), followed for a sweep.
+    pub fn attitude_in_step(&self, t: f64, h: f64, s: f64) -> Matrix3<f64> {
+        if self.is_piecewise_constant() {
+            self.attitude(t + 1e-6 * h)
+        } else {
+            self.attitude(t + s)
         }
     }
 
@@ -199,4 +218,16 @@ pub fn build(o: &Options) -> Result<Scenario> {
             )))
         }
     })
+}
+
+/// The end of a sweep of `length` (s) from `w1` (rad/s) at log rate `k`: its last zero
+/// crossing, so that it ends at zero instead of on a step (the default sweep once ended on a
+/// 4.9° jump back to 0).
+fn sweep_end(w1: f64, k: f64, length: f64) -> f64 {
+    let phase = w1 / k * ((k * length).exp() - 1.0);
+    let n = (phase / std::f64::consts::PI).floor();
+    if n < 1.0 {
+        return length;
+    }
+    ((n * std::f64::consts::PI * k / w1) + 1.0).ln() / k
 }

@@ -462,3 +462,37 @@ fn a_model_of_one_autopilots_normalisation_warns_in_the_others_loop() {
     std::fs::write(&model, format!("{}normalization = \"betaflight\"\n\n{}", &text[..at], &text[at..])).unwrap();
     tune().arg("norm").arg(&model).assert().code(2).stderr(predicate::str::contains("key `normalization`"));
 }
+
+/// Issue 20: ArduPilot's documented ranges, read per tag (Copter-4.4.4, 4.5.7, 4.6.3;
+/// docs/autopilots.md §2.4): the rate filters' minimum is 5 Hz (yaw FLTT 1 Hz) with 0 meaning
+/// off, `ATC_ANG_YAW_P` is 3-12 in every release (the 3-6 the profile had for 4.4 is ArduSub's),
+/// `INS_GYRO_FILTER` is 0-256.
+#[test]
+fn ardupilot_ranges_are_those_of_each_release() {
+    for v in ["4.4", "4.5", "4.6"] {
+        let spec = || ProfileSpec::parse(&format!("ardupilot@{v}")).unwrap();
+        for axis in [Axis::Roll, Axis::Pitch, Axis::Yaw] {
+            let mut p = Profile::new(spec(), axis);
+            let a = match axis {
+                Axis::Roll => "RLL",
+                Axis::Pitch => "PIT",
+                Axis::Yaw => "YAW",
+            };
+            // The release's own defaults load (4.4's yaw FLTD = 0 among them).
+            p.loop_model(Included::default()).unwrap();
+            let fltd = format!("ATC_RAT_{a}_FLTD");
+            let e = p.set(&fltd, 3.0).unwrap_err().to_string();
+            assert!(e.contains("or 0 (off)") && e.contains("[5,"), "{v} {fltd}: {e}");
+            p.set(&fltd, 0.0).unwrap();
+            p.set(&fltd, 5.0).unwrap();
+            let fltt = format!("ATC_RAT_{a}_FLTT");
+            let lo = if axis == Axis::Yaw { 1.0 } else { 5.0 };
+            assert!(p.set(&fltt, lo * 0.9).is_err() && p.set(&fltt, lo).is_ok(), "{v} {fltt}");
+            assert!(p.set("INS_GYRO_FILTER", 256.0).is_ok() && p.set("INS_GYRO_FILTER", 257.0).is_err());
+            // The angle P's range, clamped on export: 12 on every axis and release.
+            let ang = format!("ATC_ANG_{a}_P");
+            let range = p.settings().iter().find(|s| s.name == ang).unwrap().range;
+            assert_eq!(range, (3.0, Some(12.0)), "{v} {ang}");
+        }
+    }
+}

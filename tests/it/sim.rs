@@ -173,3 +173,54 @@ fn regression_a_filtered_d_term_does_not_depend_on_the_time_step() {
     assert!((coarse - fine).abs() < 0.01 * fine, "{coarse} vs {fine}");
     assert!((fine - pure).abs() < 0.03 * pure, "{fine} vs {pure}");
 }
+
+/// Regression (issue 20, item 7): a reference edge enters the reference filter at the step it
+/// falls on, on every edge. The last Runge–Kutta stage of the step before an edge sampled the
+/// reference at the step's end, and where rounding put `t + h` at or past the edge, a sixth of
+/// the jump entered a step early; elsewhere it did not.
+#[test]
+fn regression_a_reference_edge_enters_the_filter_at_its_own_step() {
+    let h = 1e-3;
+    // The filtered reference after an edge, from the edge's own step on.
+    let trace = |t0: f64| {
+        let r = run("C_H", Scenario::Step { axes: vec![1], amplitude: 5f64.to_radians(), t0 }, t0 + 0.4);
+        let k = (t0 / h - 1e-6).ceil() as usize;
+        assert!(r.samples[..=k].iter().all(|s| s.filtered[1] == 0.0), "t0 = {t0}: the edge entered before step {k}");
+        r.samples[k..k + 300].iter().map(|s| s.filtered[1]).collect::<Vec<f64>>()
+    };
+    let first = trace(0.1);
+    for t0 in [0.3, 0.7, 1.1, 0.2 + 0.1, 0.6, 0.9] {
+        let worst = trace(t0).iter().zip(&first).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-12, "t0 = {t0}: the filtered reference differs from t0 = 0.1's by {worst:e} rad");
+    }
+}
+
+/// Regression (issue 20, item 7): a sweep ends at zero, at its last zero crossing, instead of
+/// jumping back to 0 from wherever its sine was (the default sweep ended on a 4.9° step).
+#[test]
+fn regression_a_sweep_ends_at_zero_without_a_jump() {
+    let amp = 5f64.to_radians();
+    let r = run("C_H", Scenario::Sweep { axes: vec![1], amplitude: amp, w1: 1.0, w2: 30.0, length: 8.0, t0: 0.1 }, 9.0);
+    let jump = r.samples.windows(2).map(|p| (p[1].reference[1] - p[0].reference[1]).abs()).fold(0.0, f64::max);
+    // At 30 rad/s and 1 ms a sample moves the sine by at most 3 % of its amplitude.
+    assert!(jump < 0.035 * amp, "the reference jumps by {}°", jump.to_degrees());
+    assert_eq!(r.samples.last().unwrap().reference[1], 0.0);
+}
+
+/// Issue 20, item 7: through 90° of pitch the Euler-angle figures flip; the geodesic tracking
+/// error does not. Below 90° the two agree (one axis moves); through it, roll and yaw read the
+/// flip (tens of degrees of RMS for a pitch-only rotation), the SO(3) error does not.
+#[test]
+fn the_geodesic_tracking_error_is_reported_beside_the_euler_figures() {
+    let rot =
+        |deg: f64| run("C_H", Scenario::Rotation { axis: [0.0, 1.0, 0.0], angle: deg.to_radians(), t0: 0.1 }, 4.0);
+    let small = rot(30.0);
+    eprintln!("30°: pitch RMS {}°, tracking RMS {}°", small.axes[1].rms_error_deg, small.tracking_rms_deg);
+    assert!((small.tracking_rms_deg - small.axes[1].rms_error_deg).abs() < 0.02 * small.axes[1].rms_error_deg);
+    let big = rot(120.0);
+    let flip = big.axes[0].rms_error_deg.max(big.axes[2].rms_error_deg);
+    eprintln!("120°: roll/yaw RMS {flip}°, tracking RMS {}°", big.tracking_rms_deg);
+    assert!(flip > 20.0, "no Euler flip to compare with: roll/yaw RMS {flip}°");
+    // The geodesic error of a pitch-only rotation is the 30° case's, scaled by the angle.
+    assert!(big.tracking_rms_deg < 4.5 * small.tracking_rms_deg, "tracking RMS {}°", big.tracking_rms_deg);
+}

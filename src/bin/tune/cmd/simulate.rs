@@ -78,6 +78,7 @@ pub fn run(c: Config) -> Result<Exit> {
                 "k_r": c.k_r,
                 "axes": axes,
                 "final_error_deg": r.final_error_deg,
+                "tracking_rms_deg": r.tracking_rms_deg,
                 "settling_time_s": r.settling_time_s,
                 "diverged_at_s": r.diverged_at_s,
                 "max_orthonormality_error": r.max_orthonormality_error,
@@ -116,6 +117,10 @@ pub fn run(c: Config) -> Result<Exit> {
                     o(ax.end_amplitude_ratio, 3)
                 );
             }
+            s += &format!(
+                "tracking error on SO(3) (geodesic, to the filtered reference): RMS {}°\n",
+                num(r.tracking_rms_deg, 3)
+            );
             s += &format!(
                 "final attitude error {}°{}; torque saturated {:.1}% of the time; max ‖RᵀR − I‖ = {:.1e}\n",
                 num(r.final_error_deg, 3),
