@@ -47,6 +47,14 @@ fn rat(axis: Axis, what: &str) -> String {
     format!("ATC_RAT_{}_{what}", ax(axis))
 }
 
+fn accel_max_name(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Roll => "ATC_ACCEL_R_MAX",
+        Axis::Pitch => "ATC_ACCEL_P_MAX",
+        Axis::Yaw => "ATC_ACCEL_Y_MAX",
+    }
+}
+
 fn rate_max_name(axis: Axis) -> &'static str {
     match axis {
         Axis::Roll => "ATC_RATE_R_MAX",
@@ -92,6 +100,12 @@ pub fn settings(version: &str, axis: Axis) -> Vec<Setting> {
         setting("compute_delay_ms", 0.0, "ms", Role::Loop, (0.0, Some(50.0))),
         setting(rate_max_name(axis), 0.0, "deg/s", Role::Limit, (0.0, Some(1080.0))),
         setting(&rat(axis, "IMAX"), 0.5, "", Role::Limit, (0.0, Some(1.0))),
+        // AC_AttitudeControl.cpp @Range, defaults AC_ATTITUDE_CONTROL_ACCEL_{RP,Y}_MAX_DEFAULT_CDSS.
+        if yaw {
+            setting(accel_max_name(axis), 27000.0, "cdeg/s²", Role::Limit, (0.0, Some(72000.0)))
+        } else {
+            setting(accel_max_name(axis), 110000.0, "cdeg/s²", Role::Limit, (0.0, Some(180000.0)))
+        },
     ]
 }
 
@@ -139,6 +153,21 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         ));
     }
     let rmax = p.get(rate_max_name(axis));
+    // update_ang_vel_target_from_att_error: sqrt_controller(e, ANG_P, clamp(accel/2)), the
+    // accel in rad/s² (cdeg/s² × 0.01), clamped to 40-720 deg/s² (roll, pitch) or 10-120 (yaw).
+    let accel = p.get(accel_max_name(axis));
+    let (lo, hi) = if axis == Axis::Yaw { (10.0, 120.0) } else { (40.0, 720.0) };
+    let sqrt_accel = (accel > 0.0).then(|| (accel * 0.01 / 2.0).clamp(lo, hi).to_radians());
+    if let Some(a) = sqrt_accel {
+        notes.push(format!(
+            "{}: the attitude loop's sqrt controller is linear for errors below {}/{}² rad ({}° at the \
+             default P of 4.5); larger errors get a slower, square-root rate target",
+            accel_max_name(axis),
+            crate::fmt_short(a, 4),
+            gain_map(axis)[0],
+            crate::fmt_short((a / (4.5 * 4.5)).to_degrees(), 3)
+        ));
+    }
     // Copter's fast loop runs the rate controller before the attitude update: the target is
     // the one computed a loop earlier.
     notes.push(format!(
@@ -170,6 +199,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         attitude_hz: None,
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(p.get(&rat(axis, "IMAX"))),
+        sqrt_accel,
         notes,
         sampling,
     })

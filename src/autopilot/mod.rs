@@ -129,6 +129,11 @@ pub struct LoopModel {
     pub rate_limit: Option<f64>,
     /// The limit on the integrator's contribution to the output (normalised units), if any.
     pub integrator_limit: Option<f64>,
+    /// ArduPilot's sqrt controller on the attitude error: its second-order limit (rad/s²),
+    /// `ATC_ACCEL_*_MAX / 2` clamped as `update_ang_vel_target_from_att_error` clamps it. The
+    /// rate target is `P·e` only for `|e| ≤ limit/P²` ([`sqrt_controller`]). `None`: linear
+    /// (PX4, or an acceleration limit of 0).
+    pub sqrt_accel: Option<f64>,
     /// How each element was modelled, for the report.
     pub notes: Vec<String>,
     /// How the autopilot samples the loop: the check of every design in this loop.
@@ -141,6 +146,26 @@ impl LoopModel {
         crate::arch::ControlLaw::new(Arch::Cascade)
             .with_deriv_filter(Some(self.deriv_filter))?
             .with_elements(self.elements)
+    }
+}
+
+/// ArduPilot's `sqrt_controller(error, p, second_ord_lim)` (`libraries/AP_Math/control.cpp`,
+/// the same in Copter 4.4.4, 4.5.7 and 4.6.3): `p·error` for `|error| ≤ second_ord_lim/p²`,
+/// beyond it `±√(2·second_ord_lim·(|error| − second_ord_lim/(2p²)))`, which continues it with the
+/// same value and slope at the edge. (The source's final clamp to `|error|/dt` binds only for
+/// `p > 1/dt`.)
+pub fn sqrt_controller(error: f64, p: f64, second_ord_lim: f64) -> f64 {
+    if !(second_ord_lim > 0.0) {
+        return error * p;
+    }
+    if p == 0.0 {
+        return error.signum() * (2.0 * second_ord_lim * error.abs()).sqrt();
+    }
+    let linear = second_ord_lim / (p * p);
+    if error.abs() <= linear {
+        error * p
+    } else {
+        error.signum() * (2.0 * second_ord_lim * (error.abs() - linear / 2.0)).sqrt()
     }
 }
 
@@ -480,6 +505,27 @@ mod tests {
         assert!(p.set("IMU_GYRO_RATEMAX", 20.0).unwrap_err().to_string().contains("[100, 2000]"));
         p.apply(&ParamFile::parse("IMU_GYRO_RATEMAX,20\n").unwrap());
         assert!(p.loop_model(Included::default()).unwrap_err().to_string().contains("IMU_GYRO_RATEMAX"));
+    }
+
+    #[test]
+    fn the_sqrt_controller_is_ardupilot_s() {
+        // At the defaults (P = 4.5, ATC_ACCEL_P_MAX 110000 cdeg/s² halved: 9.5993 rad/s²) it is
+        // linear up to 0.474 rad (27.16°), where the rate target is 2.133 rad/s.
+        let (p, a) = (4.5, 550f64.to_radians());
+        let edge = a / (p * p);
+        assert!((edge.to_degrees() - 27.16).abs() < 0.005, "{}", edge.to_degrees());
+        assert_eq!(sqrt_controller(0.5 * edge, p, a), 0.5 * edge * p);
+        assert!((sqrt_controller(edge, p, a) - 2.133).abs() < 1e-3);
+        // Continuous in value and slope at the edge, odd, and below the line beyond it.
+        let (lo, hi) = (sqrt_controller(edge * (1.0 - 1e-9), p, a), sqrt_controller(edge * (1.0 + 1e-9), p, a));
+        assert!((hi - lo).abs() < 1e-8);
+        let slope = (sqrt_controller(edge * 1.001, p, a) - sqrt_controller(edge, p, a)) / (edge * 0.001);
+        assert!((slope - p).abs() < 0.01 * p, "{slope}");
+        assert_eq!(sqrt_controller(-2.0, p, a), -sqrt_controller(2.0, p, a));
+        assert!(sqrt_controller(2.0, p, a) < 2.0 * p);
+        assert!((sqrt_controller(2.0, p, a) - (2.0 * a * (2.0 - edge / 2.0)).sqrt()).abs() < 1e-12);
+        // No limit: linear.
+        assert_eq!(sqrt_controller(2.0, p, 0.0), 2.0 * p);
     }
 
     #[test]

@@ -232,6 +232,7 @@ pub fn loop_model(p: &Profile, included: Included) -> Result<LoopModel> {
         attitude_hz: Some(att_hz),
         rate_limit: (rmax > 0.0).then(|| rmax.to_radians()),
         integrator_limit: Some(ilim),
+        sqrt_accel: None,
         notes,
         sampling,
     })

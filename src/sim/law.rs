@@ -31,6 +31,11 @@ pub struct SimAutopilot {
     pub integrator_limit: [Option<f64>; 3],
     /// The attitude loop runs every this many steps (1: every step).
     pub attitude_every: usize,
+    /// ArduPilot's sqrt controller per axis: its second-order limit (rad/s²), applied to each
+    /// component of the attitude error with `P = K_R` ([`crate::autopilot::sqrt_controller`];
+    /// ArduPilot applies it to its rotation-vector error, the simulation to the geometric
+    /// law's error, which agree to first order).
+    pub sqrt_accel: [Option<f64>; 3],
 }
 
 /// A filter chain discretised with a zero-order hold at the controller's step.
@@ -184,6 +189,11 @@ impl Controller {
         let ap = self.ap.as_mut().expect("called with an autopilot");
         if ap.step.is_multiple_of(ap.cfg.attitude_every.max(1)) {
             let mut wv = -e_r(&k_r, re);
+            for i in 0..3 {
+                if let Some(a) = ap.cfg.sqrt_accel[i].filter(|_| k_r[i] > 0.0) {
+                    wv[i] = crate::autopilot::sqrt_controller(wv[i] / k_r[i], k_r[i], a);
+                }
+            }
             if feedforward {
                 wv += re.transpose() * m.w_d;
             }

@@ -496,3 +496,48 @@ fn ardupilot_ranges_are_those_of_each_release() {
         }
     }
 }
+
+/// Issue 20, item 6: ArduPilot's sqrt controller. The report gives its linear range with the
+/// design's K_R (ATC_ACCEL_P_MAX / 2 over K_R², 9.599 rad/s² at the default), and `simulate
+/// --autopilot ardupilot` runs it: a step inside the range is the linear loop's to the last
+/// bit, a step far beyond it is slower than the linear loop (ATC_ACCEL_P_MAX = 0 turns it off).
+#[test]
+fn ardupilot_s_sqrt_controller_is_reported_and_simulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let gains = dir.path().join("a.toml");
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "hbw", "--autopilot", "ardupilot", PITCH, "-o"])
+        .arg(&gains)
+        .output()
+        .unwrap();
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{}", String::from_utf8_lossy(&out.stderr));
+    let (_, v) = tune_json(&["--arch", "cascade", "--req", "hbw", "--autopilot", "ardupilot", PITCH]);
+    let kr = v["gains"]["kr"].as_f64().unwrap();
+    let lim = v["sqrt_linear_limit_deg"].as_f64().unwrap();
+    // 110000 cdeg/s² / 2 = 550 deg/s² = 9.5993 rad/s², inside the 40-720 deg/s² clamp.
+    let expected = (550f64.to_radians() / (kr * kr)).to_degrees();
+    assert!((lim - expected).abs() < 1e-9 * expected, "linear limit {lim} deg, expected {expected}");
+    let (_, px4) = tune_json(&["--arch", "cascade", "--req", "hbw", "--autopilot", "px4", PITCH]);
+    assert!(px4.get("sqrt_linear_limit_deg").is_none(), "PX4 has no sqrt controller");
+    let run = |deg: &str, accel: &str| -> serde_json::Value {
+        let out = tune()
+            .args(["simulate", "--gains"])
+            .arg(&gains)
+            .args([PITCH, "--autopilot", "ardupilot", "--scenario", "step", "--amplitude-deg", deg])
+            .args(["--set", &format!("ATC_ACCEL_P_MAX={accel}"), "--format", "json"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let rise = |v: &serde_json::Value| v["axes"]["pitch"]["rise_time_s"].as_f64().unwrap();
+    let small = format!("{}", 0.5 * lim);
+    assert_eq!(rise(&run(&small, "110000")), rise(&run(&small, "0")), "inside the linear range");
+    let (sq, lin) = (run("60", "110000"), run("60", "0"));
+    assert!(
+        rise(&sq) > 1.02 * rise(&lin),
+        "a 60 deg step: rise {} with the sqrt controller, {} without",
+        rise(&sq),
+        rise(&lin)
+    );
+}

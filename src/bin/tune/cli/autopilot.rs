@@ -190,7 +190,12 @@ impl Applied {
 
     /// The report's `autopilot` lines and JSON object.
     pub fn section(&self) -> crate::report::AutopilotSection {
-        crate::report::AutopilotSection { tag: self.tag(), lines: self.notes(), json: self.json() }
+        crate::report::AutopilotSection {
+            tag: self.tag(),
+            lines: self.notes(),
+            json: self.json(),
+            sqrt_accel: self.lm.sqrt_accel,
+        }
     }
 
     /// `px4@1.15`: the loop, as gains files record it.

@@ -320,6 +320,7 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             rate_limit: [applied[0].0.lm.rate_limit, applied[1].0.lm.rate_limit, applied[2].0.lm.rate_limit],
             integrator_limit: [0, 1, 2].map(|i| applied[i].0.lm.integrator_limit.map(|l| l * applied[i].1)),
             attitude_every: every,
+            sqrt_accel: [applied[0].0.lm.sqrt_accel, applied[1].0.lm.sqrt_accel, applied[2].0.lm.sqrt_accel],
         })
     };
     let opts =

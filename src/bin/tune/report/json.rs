@@ -136,6 +136,9 @@ impl Report<'_> {
         };
         // Through a `Value`, whose map keeps the keys sorted (the documented output).
         let mut v = serde_json::to_value(&doc).expect("a report serialises");
+        if let Some(lim) = self.sqrt_linear_limit() {
+            v["sqrt_linear_limit_deg"] = serde_json::json!(lim.to_degrees());
+        }
         if let Some(e) = &self.extra {
             v[e.json_key] = e.json.clone();
         }

@@ -113,6 +113,18 @@ pub struct AutopilotSection {
     pub tag: String,
     pub lines: Vec<String>,
     pub json: Value,
+    /// ArduPilot's sqrt-controller limit (rad/s²), for the linear range of the design's gains.
+    pub sqrt_accel: Option<f64>,
+}
+
+impl Report<'_> {
+    /// The attitude error (rad) below which ArduPilot's sqrt controller is linear with the
+    /// design's `K_R` (`limit/K_R²`), in ArduPilot's loop.
+    pub fn sqrt_linear_limit(&self) -> Option<f64> {
+        let a = self.autopilot.as_ref()?.sqrt_accel?;
+        let kr = self.analysis.gains.kr();
+        (self.analysis.gains.arch == attune::arch::Arch::Cascade && kr > 0.0).then(|| a / (kr * kr))
+    }
 }
 
 /// A further section of a report: text lines, a JSON value and `[report]` entries.

@@ -112,6 +112,14 @@ impl Report<'_> {
         for l in self.autopilot.iter().flat_map(|a| &a.lines) {
             s += &format!("autopilot  {l}\n");
         }
+        if let Some(lim) = self.sqrt_linear_limit() {
+            s += &format!(
+                "autopilot  with K_R = {} the sqrt controller is linear for attitude errors below {}°: this report's \
+                 analysis holds below that, larger steps are slower\n",
+                num(a.gains.kr(), 5),
+                num(lim.to_degrees(), 3)
+            );
+        }
         for n in &self.notes {
             s += &format!("note       {n}\n");
         }
