@@ -459,6 +459,29 @@ fn a_model_of_one_autopilots_normalisation_warns_in_the_others_loop() {
     assert!(String::from_utf8_lossy(&other.stderr).contains("the input is PX4's normalised torque"));
     let same = run("px4");
     assert!(!String::from_utf8_lossy(&same.stderr).contains("normalised torque (normalization"));
+    // The report sets the actuator disk margin against the mismatch (issue 20, item 5), with the
+    // quad-X factor: 0.5/0.707 from PX4's normalisation to ArduPilot's, 0.707/0.5 back.
+    let m = model.to_str().unwrap();
+    for (norm, ap, factor) in [("px4", "ardupilot", "0.7071"), ("ardupilot", "px4", "1.414")] {
+        std::fs::write(&model, format!("{}normalization = \"{norm}\"\n\n{}", &text[..at], &text[at..])).unwrap();
+        let (_, v) = tune_json(&["--arch", "cascade", "--req", "lbw", "--autopilot", ap, m]);
+        let w: Vec<&str> = v["warnings"].as_array().unwrap().iter().filter_map(|x| x.as_str()).collect();
+        let line = w.iter().find(|l| l.contains("the loop another mixer's")).unwrap_or_else(|| panic!("{w:?}"));
+        let g = v["input_disk_gain_margin_db"].as_f64().unwrap();
+        assert!(line.contains(&format!("by {factor} to convert")), "{line}");
+        let said: f64 = line
+            .split("tolerates ")
+            .nth(1)
+            .and_then(|t| t.split('±').nth(1))
+            .and_then(|t| t.split(' ').next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("no margin in: {line}"));
+        assert!((said - g).abs() < 0.006 * g, "the warning says ±{said} dB, the report's actuator margin is {g} dB");
+        let covers = g > 20.0 * (0.5f64 / std::f64::consts::FRAC_1_SQRT_2).log10().abs();
+        assert_eq!(line.contains("it covers the mismatch"), covers, "{line} (margin {g} dB)");
+        let (_, same) = tune_json(&["--arch", "cascade", "--req", "lbw", "--autopilot", norm, m]);
+        assert!(!same["warnings"].to_string().contains("another mixer"), "{}", same["warnings"]);
+    }
     std::fs::write(&model, format!("{}normalization = \"betaflight\"\n\n{}", &text[..at], &text[at..])).unwrap();
     tune().arg("norm").arg(&model).assert().code(2).stderr(predicate::str::contains("key `normalization`"));
 }

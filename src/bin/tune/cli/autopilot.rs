@@ -61,6 +61,10 @@ pub struct Applied {
     pub params_file: Option<PathBuf>,
     /// The vehicle's values (an export writes only the parameters that differ).
     pub vehicle: Option<std::collections::BTreeMap<String, f64>>,
+    /// The model's input is another autopilot's normalised torque: whose, and the quad-X factor
+    /// to this loop's (PX4 drives each motor by ±0.707 of a roll or pitch command, ArduPilot
+    /// by ±0.5).
+    pub normalization_mismatch: Option<(&'static str, f64)>,
     /// The vehicle's MAVLink system and component ids for a QGC file (`--sysid`, else the
     /// --params file's, else 1 and 1).
     pub vehicle_ids: (u32, u32),
@@ -138,7 +142,16 @@ impl Config {
             missing.retain(|m| m != n);
         }
         let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", e.reason())))?;
+        let normalization_mismatch = model.normalization.filter(|&n| n != self.spec.autopilot).map(|n| {
+            let factor = match n {
+                // A PX4 command of 1 drives each motor by 0.707, an ArduPilot one by 0.5.
+                attune::autopilot::Autopilot::Px4 => 0.5 / std::f64::consts::FRAC_1_SQRT_2,
+                attune::autopilot::Autopilot::ArduPilot => std::f64::consts::FRAC_1_SQRT_2 / 0.5,
+            };
+            (n.display(), factor)
+        });
         Ok(Applied {
+            normalization_mismatch,
             profile,
             lm,
             missing,
@@ -195,6 +208,7 @@ impl Applied {
             lines: self.notes(),
             json: self.json(),
             sqrt_accel: self.lm.sqrt_accel,
+            normalization_mismatch: self.normalization_mismatch,
         }
     }
 

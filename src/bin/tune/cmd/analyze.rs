@@ -31,7 +31,9 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let mut set = ReportSet::new(cfg.entries.len() > 1, cfg.out.format);
     let mut warnings_all = Vec::new();
     for (e, (a, seconds)) in cfg.entries.iter().zip(&analyses) {
-        let warnings = Report::delay_warnings(&e.problem, a);
+        let mut warnings = Report::delay_warnings(&e.problem, a);
+        let section = cfg.applied.as_ref().map(|ap| ap.section());
+        warnings.extend(Report::normalization_warning(a, section.as_ref()));
         let report = Report {
             model: &model,
             model_name: loaded.model.name.as_deref(),

@@ -115,6 +115,9 @@ pub struct AutopilotSection {
     pub json: Value,
     /// ArduPilot's sqrt-controller limit (rad/s²), for the linear range of the design's gains.
     pub sqrt_accel: Option<f64>,
+    /// The model's input is another autopilot's normalised torque: whose, and the quad-X
+    /// factor that converts the model's gain to this loop's.
+    pub normalization_mismatch: Option<(&'static str, f64)>,
 }
 
 impl Report<'_> {
@@ -136,6 +139,27 @@ pub struct Extra {
 }
 
 impl Report<'_> {
+    /// The actuator disk margin against the gain error of a model normalised for another
+    /// autopilot (about 3 dB on a quad X), when there is one.
+    pub fn normalization_warning(a: &Analysis, ap: Option<&AutopilotSection>) -> Option<String> {
+        let (whose, factor) = ap?.normalization_mismatch?;
+        let db = 20.0 * factor.log10();
+        let margin = a.metrics.input_disk_gain_margin_db().filter(|_| a.stable);
+        let verdict = match margin {
+            Some(g) if g > db.abs() => {
+                format!("±{} dB: it covers the mismatch, with {} dB to spare", num(g, 3), num(g - db.abs(), 2))
+            }
+            Some(g) => format!("only ±{} dB: it does NOT cover the mismatch", num(g, 3)),
+            None => "no finite margin".to_string(),
+        };
+        Some(format!(
+            "the model's input is {whose}'s normalised torque, the loop another mixer's: on a quad X the loop gain is off \
+             by {} dB (multiply the model's gain by {} to convert it); at the actuator this design tolerates {verdict}",
+            num(db, 3),
+            num(factor, 4)
+        ))
+    }
+
     /// Differences between the Padé model and the exact delay above 1e-3 relative.
     pub fn delay_warnings(problem: &Problem, a: &Analysis) -> Vec<String> {
         let mut w = Vec::new();
