@@ -18,7 +18,7 @@ use crate::arch::{Arch, Gains, LoopElements};
 use crate::axis::Axis;
 use crate::error::{Error, Result};
 pub use params::{ParamFile, ParamFormat};
-pub use release::{Autopilot, ProfileSpec};
+pub use release::{Autopilot, Frame, ProfileSpec};
 
 /// Where a profile's value came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -13,6 +13,38 @@ pub enum Autopilot {
     ArduPilot,
 }
 
+/// An airframe whose mixers are known well enough to convert one autopilot's normalised torque
+/// into another's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frame {
+    /// A quadrotor in X: PX4's allocation drives each motor by ±0.707 of a roll or pitch command
+    /// of 1, ArduPilot's by ±0.5.
+    QuadX,
+}
+
+impl Frame {
+    /// `quad-x`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Frame::QuadX => "quad-x",
+        }
+    }
+
+    /// The factor that turns a model of `axis` normalised as `from`'s into one normalised as
+    /// `to`'s (the same torque is a larger command where the mixer drives the motors less), or
+    /// `None` where the frame does not fix it (yaw: the mixers' yaw scalings are not compared).
+    pub fn conversion(self, from: Autopilot, to: Autopilot, axis: crate::axis::Axis) -> Option<f64> {
+        if axis == crate::axis::Axis::Yaw {
+            return None;
+        }
+        let per_motor = |a: Autopilot| match (self, a) {
+            (Frame::QuadX, Autopilot::Px4) => std::f64::consts::FRAC_1_SQRT_2,
+            (Frame::QuadX, Autopilot::ArduPilot) => 0.5,
+        };
+        Some(per_motor(to) / per_motor(from))
+    }
+}
+
 impl Autopilot {
     /// `px4` or `ardupilot`.
     pub fn name(self) -> &'static str {

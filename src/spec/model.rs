@@ -174,6 +174,9 @@ pub struct Model {
     /// mixers scale it differently (quad X roll/pitch: ±0.707 per motor in PX4's allocation,
     /// ±0.5 in ArduPilot's), so a model of one is about 3 dB off in the other's loop.
     pub normalization: Option<crate::autopilot::Autopilot>,
+    /// The airframe (`frame = "quad-x"`): with it a model normalised for one autopilot is
+    /// converted for the other's loop ([`crate::autopilot::Frame::conversion`]).
+    pub frame: Option<crate::autopilot::Frame>,
     /// The sample time of a discrete `[tf]` (`tf.ts`), which was converted to the continuous
     /// model its zero-order-hold sampling reproduces.
     pub sample_time: Option<f64>,
@@ -279,6 +282,17 @@ impl Model {
                 ))
             }
         };
+        let frame = match doc.frame.as_deref() {
+            None => None,
+            Some("quad-x") => Some(crate::autopilot::Frame::QuadX),
+            Some(other) => return Err(SpecError::new(
+                "frame",
+                format!(
+                    "unknown frame `{other}`: \"quad-x\" is the one whose mixers attune converts between (leave the \
+                         key out for another airframe)"
+                ),
+            )),
+        };
         if normalization.is_some() && input != InputKind::Normalized {
             return Err(SpecError::new(
                 "normalization",
@@ -315,6 +329,7 @@ impl Model {
                 rate_warnings: Vec::new(),
                 includes,
                 normalization,
+                frame,
                 sample_time: None,
                 identification,
             });
@@ -421,6 +436,7 @@ impl Model {
             rate_warnings,
             includes,
             normalization,
+            frame,
             sample_time,
             identification,
         })

@@ -22,6 +22,7 @@ pub(super) struct ModelDoc {
     pub(super) uncertainty: Option<UncertaintyDoc>,
     pub(super) includes: Option<Vec<String>>,
     pub(super) normalization: Option<String>,
+    pub(super) frame: Option<String>,
     pub(super) identification: Option<toml::Table>,
 }
 

@@ -26,6 +26,9 @@ pub struct AutopilotLoop {
     pub sampling: Sampling,
     /// The rate loop's rate (Hz).
     pub rate_hz: f64,
+    /// The factor the model's gain is multiplied by in this loop: 1, or the conversion of a
+    /// model normalised for another autopilot ([`crate::autopilot::Frame::conversion`]).
+    pub input_scale: f64,
 }
 
 impl AutopilotLoop {
@@ -36,6 +39,7 @@ impl AutopilotLoop {
             extra_delay: lm.extra_delay,
             sampling: lm.sampling.clone(),
             rate_hz: lm.rate_hz,
+            input_scale: 1.0,
         })
     }
 
@@ -55,6 +59,9 @@ impl AutopilotLoop {
 }
 
 /// The law the gains act in.
+// Both variants hold a law (about 400 bytes); the autopilot's adds its sampling's description.
+// A setup is built a few times per run, so the size difference is not worth a box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Loop {
     /// The paper's law (continuous, the plant's delay only).
@@ -132,12 +139,17 @@ impl Setup {
                 ));
             }
         }
+        // A model normalised for another autopilot, converted for this one.
+        let plant = match self.loop_.autopilot().map(|a| a.input_scale) {
+            Some(k) if k != 1.0 => self.plant.perturbed(k, None)?,
+            _ => self.plant.clone(),
+        };
         let check = self
             .loop_
             .autopilot()
-            .filter(|_| !self.plant.is_measured())
-            .map(|a| SampledCheck { plant: self.plant.clone(), sampling: a.sampling.clone() });
-        Problem::new(self.plant.with_extra_delay(self.loop_.extra_delay())?, law, self.ws, self.wr, self.pade)?
+            .filter(|_| !plant.is_measured())
+            .map(|a| SampledCheck { plant: plant.clone(), sampling: a.sampling.clone() });
+        Problem::new(plant.with_extra_delay(self.loop_.extra_delay())?, law, self.ws, self.wr, self.pade)?
             .with_disk_margin(self.disk_alpha_min)?
             .with_sampling(check)
     }

@@ -564,3 +564,56 @@ fn ardupilot_s_sqrt_controller_is_reported_and_simulated() {
         rise(&lin)
     );
 }
+
+/// Issue 20, item 5: with `frame = "quad-x"` a model normalised for one autopilot is converted
+/// for the other's loop (× 0.5/0.707 from PX4's to ArduPilot's): the design is that of the
+/// model with its gain scaled by hand. Yaw is not converted (the mixers' yaw scalings are not
+/// compared) and still warns; an unknown frame is refused naming the key.
+#[test]
+fn a_quad_x_model_is_converted_between_the_autopilots_normalisations() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(PITCH).unwrap();
+    let at = text.find("[tf]").unwrap();
+    let px4 = dir.path().join("px4.toml");
+    std::fs::write(&px4, format!("{}normalization = \"px4\"\nframe = \"quad-x\"\n\n{}", &text[..at], &text[at..]))
+        .unwrap();
+    // The same plant by hand, in ArduPilot's normalisation.
+    let k = 0.5 / std::f64::consts::FRAC_1_SQRT_2;
+    let start = text.find("num = [").unwrap() + 7;
+    let end = start + text[start..].find(']').unwrap();
+    let num: Vec<String> =
+        text[start..end].split(',').map(|x| format!("{:?}", x.trim().parse::<f64>().unwrap() * k)).collect();
+    let scaled = format!("{}{}{}", &text[..start], num.join(", "), &text[end..]);
+    let ap = dir.path().join("ap.toml");
+    let at2 = scaled.find("[tf]").unwrap();
+    std::fs::write(&ap, format!("{}normalization = \"ardupilot\"\n\n{}", &scaled[..at2], &scaled[at2..])).unwrap();
+    let out =
+        tune().args(["--arch", "cascade", "--req", "lbw", "--autopilot", "ardupilot"]).arg(&px4).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("multiplied by 0.7071"), "{err}");
+    assert!(!err.contains("normalised torque (normalization"), "converted, yet warned: {err}");
+    let (_, conv) =
+        tune_json(&["--arch", "cascade", "--req", "lbw", "--autopilot", "ardupilot", px4.to_str().unwrap()]);
+    let (_, hand) = tune_json(&["--arch", "cascade", "--req", "lbw", "--autopilot", "ardupilot", ap.to_str().unwrap()]);
+    for g in ["kp", "ki", "kd", "kr"] {
+        let (a, b) = (conv["gains"][g].as_f64().unwrap(), hand["gains"][g].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-9 * b.abs(), "{g}: converted {a}, by hand {b}");
+    }
+    assert!(!conv["warnings"].to_string().contains("another mixer"), "{}", conv["warnings"]);
+    // Yaw: not converted, still warned.
+    let yaw = dir.path().join("yaw.toml");
+    std::fs::write(
+        &yaw,
+        format!("{}normalization = \"px4\"\nframe = \"quad-x\"\n\n{}", &text[..at], &text[at..])
+            .replace("axis = \"pitch\"", "axis = \"yaw\""),
+    )
+    .unwrap();
+    let out = tune()
+        .args(["--arch", "cascade", "--req", "lbw", "--autopilot", "ardupilot", "--axis", "yaw"])
+        .arg(&yaw)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("the input is PX4's normalised torque (normalization"));
+    std::fs::write(&px4, format!("{}frame = \"hexa\"\n\n{}", &text[..at], &text[at..])).unwrap();
+    tune().arg("norm").arg(&px4).assert().code(2).stderr(predicate::str::contains("key `frame`"));
+}

@@ -65,6 +65,8 @@ pub struct Applied {
     /// to this loop's (PX4 drives each motor by ±0.707 of a roll or pitch command, ArduPilot
     /// by ±0.5).
     pub normalization_mismatch: Option<(&'static str, f64)>,
+    /// With `frame = "quad-x"`: the model's gain is converted by this factor for the loop.
+    pub conversion: Option<f64>,
     /// The vehicle's MAVLink system and component ids for a QGC file (`--sysid`, else the
     /// --params file's, else 1 and 1).
     pub vehicle_ids: (u32, u32),
@@ -82,26 +84,44 @@ impl Config {
         multi_axis: bool,
     ) -> Result<Applied> {
         let included = model.includes;
-        // Whose normalised torque the model's input is: another autopilot's mixer scales it
-        // differently, so the loop gain is off (about 3 dB on a quad X's roll and pitch).
-        if let Some(n) = model.normalization.filter(|&n| n != self.spec.autopilot) {
-            eprintln!(
-                "warning: {}: the input is {}'s normalised torque (normalization = \"{}\"), but the loop is {}'s, whose \
-                 mixer scales it differently (quad X roll/pitch: ±0.707 per motor in PX4, ±0.5 in ArduPilot, about 3 dB): \
-                 scale the model's gain for this airframe, or identify it from a log of the {} loop",
-                model_path.display(),
-                n.display(),
-                n.name(),
-                self.spec.autopilot.display(),
-                self.spec.autopilot.display()
-            );
-        }
         let axis = axis.ok_or_else(|| {
             bad_input(format!(
                 "--autopilot: the axis of {} is unknown (its parameters differ per axis): give --axis or set axis in the model file",
                 model_path.display()
             ))
-        })?;
+        })?; // Whose normalised torque the model's input is: another autopilot's mixer scales it
+             // differently, so the loop gain is off (about 3 dB on a quad X's roll and pitch). With
+             // the frame given the model is converted; without it, or on yaw, it is said.
+        let mismatch = model.normalization.filter(|&n| n != self.spec.autopilot);
+        let conversion = mismatch.and_then(|n| model.frame.and_then(|f| f.conversion(n, self.spec.autopilot, axis)));
+        match (mismatch, conversion) {
+            (Some(n), Some(k)) => eprintln!(
+                "note: {}: the input is {}'s normalised torque; for {}'s loop the model's gain is multiplied by {} \
+                 (frame = \"{}\": ±0.707 per motor in PX4's mixer, ±0.5 in ArduPilot's)",
+                model_path.display(),
+                n.display(),
+                self.spec.autopilot.display(),
+                crate::fmt::num(k, 4),
+                model.frame.map_or("", |f| f.name())
+            ),
+            (Some(n), None) => eprintln!(
+                "warning: {}: the input is {}'s normalised torque (normalization = \"{}\"), but the loop is {}'s, whose \
+                 mixer scales it differently (quad X roll/pitch: ±0.707 per motor in PX4, ±0.5 in ArduPilot, about 3 dB): \
+                 {}, or identify it from a log of the {} loop",
+                model_path.display(),
+                n.display(),
+                n.name(),
+                self.spec.autopilot.display(),
+                if axis == Axis::Yaw || model.frame.is_some() {
+                    "scale the model's gain for this airframe"
+                } else {
+                    "for a quad X give frame = \"quad-x\" in the model file and it is converted"
+                },
+                self.spec.autopilot.display()
+            ),
+            _ => {}
+        }
+
         let mut profile = Profile::new(self.spec, axis);
         let mut missing = match &self.params {
             Some((path, f)) => {
@@ -142,7 +162,7 @@ impl Config {
             missing.retain(|m| m != n);
         }
         let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", e.reason())))?;
-        let normalization_mismatch = model.normalization.filter(|&n| n != self.spec.autopilot).map(|n| {
+        let normalization_mismatch = mismatch.filter(|_| conversion.is_none()).map(|n| {
             let factor = match n {
                 // A PX4 command of 1 drives each motor by 0.707, an ArduPilot one by 0.5.
                 attune::autopilot::Autopilot::Px4 => 0.5 / std::f64::consts::FRAC_1_SQRT_2,
@@ -152,6 +172,7 @@ impl Config {
         });
         Ok(Applied {
             normalization_mismatch,
+            conversion,
             profile,
             lm,
             missing,
@@ -172,7 +193,9 @@ impl Config {
 impl Applied {
     /// The profile's loop, as the library's setup takes it.
     pub fn autopilot_loop(&self) -> Result<attune::tuning::AutopilotLoop> {
-        attune::tuning::AutopilotLoop::new(&self.lm).with_context(|| bad("--autopilot"))
+        let mut l = attune::tuning::AutopilotLoop::new(&self.lm).with_context(|| bad("--autopilot"))?;
+        l.input_scale = self.conversion.unwrap_or(1.0);
+        Ok(l)
     }
 
     /// Narrows the default search bounds of the gains the user did not bound or fix to the
@@ -251,6 +274,12 @@ impl Applied {
             p.axis.name()
         )];
         out.extend(self.lm.notes.iter().cloned());
+        if let Some(k) = self.conversion {
+            out.push(format!(
+                "the model's gain multiplied by {} to convert its normalisation to this loop's (frame = \"quad-x\")",
+                crate::fmt::num(k, 4)
+            ));
+        }
         if !self.missing.is_empty() {
             out.push(format!(
                 "not in {}, release default used: {}",

@@ -189,8 +189,10 @@ pub fn config(a: &SimulateArgs) -> Result<Config> {
             .map_err(|e| bad_input(format!("{}: {e} (the simulation integrates the model in time)", p.display())))?
             .to_tf()
             .with_context(|| bad(p.display()))?;
-        let rate =
-            attune::lti::TransferFunction::new(g.num().to_vec(), g.den().to_vec()).with_context(|| bad(p.display()))?;
+        // A model normalised for the other autopilot, converted (frame = "quad-x").
+        let k = applied.last().and_then(|(ap, _, _)| ap.conversion).unwrap_or(1.0);
+        let rate = attune::lti::TransferFunction::new(g.num().iter().map(|x| x * k).collect(), g.den().to_vec())
+            .with_context(|| bad(p.display()))?;
         let mut delay = g.delay();
         if let Some((ap, _, inc)) = applied.last() {
             delay = ap.autopilot_loop()?.simulation_delay(delay, inc.sampling);
