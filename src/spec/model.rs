@@ -285,13 +285,15 @@ impl Model {
         let frame = match doc.frame.as_deref() {
             None => None,
             Some("quad-x") => Some(crate::autopilot::Frame::QuadX),
-            Some(other) => return Err(SpecError::new(
-                "frame",
-                format!(
+            Some(other) => {
+                return Err(SpecError::new(
+                    "frame",
+                    format!(
                     "unknown frame `{other}`: \"quad-x\" is the one whose mixers attune converts between (leave the \
                          key out for another airframe)"
                 ),
-            )),
+                ))
+            }
         };
         if normalization.is_some() && input != InputKind::Normalized {
             return Err(SpecError::new(

@@ -461,26 +461,7 @@ fn robust_designs_keep_a_required_disk_margin_over_the_ranges() {
             let inner = 1.0 + pi * gp + kd * s * gp;
             (inner / (inner + pi * gp * kr / s) - 0.5).norm()
         };
-        let grid: Vec<f64> = (0..1500).map(|i| 0.01 * 1e6f64.powf(i as f64 / 1499.0)).collect();
-        let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
-        let mut peak = vals.iter().cloned().fold(0.0, f64::max);
-        for k in 1..grid.len() - 1 {
-            if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
-                // Golden-section refinement between the neighbours.
-                let (mut a, mut b) = (grid[k - 1], grid[k + 1]);
-                let phi = 0.5 * (5f64.sqrt() - 1.0);
-                for _ in 0..60 {
-                    let (c, d) = (b - phi * (b - a), a + phi * (b - a));
-                    if val(c) > val(d) {
-                        b = d;
-                    } else {
-                        a = c;
-                    }
-                }
-                peak = peak.max(val(0.5 * (a + b)));
-            }
-        }
-        1.0 / peak
+        1.0 / crate::common::refined_peak(val, 0.01, 1e4)
     };
     let mut worst = f64::INFINITY;
     for i in 0..21 {

@@ -63,3 +63,29 @@ pub fn tune_json(args: &[&str]) -> (Option<i32>, serde_json::Value) {
         serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
     (out.status.code(), v)
 }
+
+/// The peak of `val` over `lo..hi` rad/s: a 1500-point log grid, each local maximum refined by
+/// golden-section search between its neighbours (60 steps). An evaluation independent of the
+/// library's, for tests that check a reported figure.
+pub fn refined_peak(val: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+    let n = 1500;
+    let grid: Vec<f64> = (0..n).map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64)).collect();
+    let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
+    let mut best = vals.iter().cloned().fold(0.0, f64::max);
+    for k in 1..n - 1 {
+        if vals[k] >= vals[k - 1] && vals[k] >= vals[k + 1] {
+            let (mut a, mut b) = (grid[k - 1], grid[k + 1]);
+            let phi = 0.5 * (5f64.sqrt() - 1.0);
+            for _ in 0..60 {
+                let (c, d) = (b - phi * (b - a), a + phi * (b - a));
+                if val(c) > val(d) {
+                    b = d;
+                } else {
+                    a = c;
+                }
+            }
+            best = best.max(val(0.5 * (a + b)));
+        }
+    }
+    best
+}
