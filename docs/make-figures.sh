@@ -28,7 +28,7 @@ $T --arch cascade --req hbw --req-yaw lbw --roll data/roll.toml --pitch data/pit
    -o "$out/quad/quad.toml"
 # Identification from the simulated flight (tests/it/common/flight.rs): Figs 6 and 7.
 mkdir -p "$out/identify"
-ATTUNE_FLIGHT_LOG="$PWD/target/flight.ulg" cargo test --release -q --test it identify::write_flight_logs -- --ignored > /dev/null
+cargo run --release -q --example write_flight_logs -- "$PWD/target/flight.ulg" > /dev/null
 $T identify target/flight.ulg --axis pitch --from 4 --to 96 --plot "$out/identify" > "$out/identify/report.txt"
 # Nonlinear validation on SO(3): the paper's large doublet with C_H, and G_L's sweep.
 mkdir -p "$out/sim"

@@ -7,8 +7,8 @@ Usage: python3 docs/rerun-readme.py [--check]
 The files are processed in the fixed order of FILES below, and every block of every file runs in
 ONE scratch copy of data/, tests/data/ and configs/, in order, with the release `tune` first on
 PATH (build it with `cargo build --release`), so that a block can read what an earlier block
-wrote. `flight.ulg` and `flight-torque.ulg` (the simulated flights, written by the ignored test
-`identify::write_flight_logs`), and `C_H.toml` and `c_h.toml`, which the simulate examples read,
+wrote. `flight.ulg` and `flight-torque.ulg` (the simulated flights, written by the example
+`write_flight_logs`), and `C_H.toml` and `c_h.toml`, which the simulate examples read,
 are made first, by the commands the manual gives for them. Every Markdown file with a console
 block must be in FILES (the script refuses to run otherwise), and every file in FILES must have
 one. With --check nothing is written; the exit status is 1 when any block's output differs
@@ -64,8 +64,8 @@ def sh(cmd):
 
 # The simulated flight of the identification example (tests/it/common/flight.rs, seeded), and
 # beside it the torque-side flight.
-subprocess.run(["cargo", "test", "--release", "-q", "--test", "it", "identify::write_flight_logs", "--", "--ignored"],
-               cwd=root, env=dict(env, ATTUNE_FLIGHT_LOG=os.path.join(work, "flight.ulg")), capture_output=True)
+subprocess.run(["cargo", "run", "--release", "-q", "--example", "write_flight_logs", "--", os.path.join(work, "flight.ulg")],
+               cwd=root, env=env, capture_output=True)
 sh("tune --arch cascade --req hbw data/pitch.toml -o c_h.toml")
 sh("tune analyze --arch cascade --req hbw --gains kp=0.142,ki=0.287,kd=0.00263,kr=12.5 data/pitch.toml -o C_H.toml")
 

@@ -278,33 +278,6 @@ fn the_reference_logs_are_read_and_honestly_refused() {
     }
 }
 
-/// Writes the simulated flights as ULog files: `$ATTUNE_FLIGHT_LOG` gets the reference flight
-/// (100 s, the README's example: `docs/rerun-readme.py` and `docs/make-figures.sh` make it), and
-/// `$ATTUNE_BENCH_LOG` a 125 s one for timing the whole process
-/// (`time tune identify $ATTUNE_BENCH_LOG --axis pitch --from 2 --to 122`).
-#[test]
-#[ignore = "writes example inputs; run by the documentation scripts"]
-fn write_flight_logs() {
-    if let Ok(path) = std::env::var("ATTUNE_FLIGHT_LOG") {
-        let (u, y, r) = Flight::reference().fly();
-        std::fs::write(&path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
-        // The same vehicle with the sweep added to the torque command (as the torque-side test).
-        let mut f = Flight::reference();
-        f.torque_sweep = Some(0.1);
-        f.doublets = (6.0, 0.05);
-        let (u, y, r) = f.fly();
-        let torque = std::path::Path::new(&path).with_file_name("flight-torque.ulg");
-        std::fs::write(torque, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
-    }
-    if let Ok(path) = std::env::var("ATTUNE_BENCH_LOG") {
-        let mut f = Flight::reference();
-        f.duration = 125.0;
-        f.chirp.3 = 95.0;
-        let (u, y, r) = f.fly();
-        std::fs::write(path, common::ulog_writer::px4_log(1, &u, &y, &r)).unwrap();
-    }
-}
-
 fn write_csv(
     path: &std::path::Path,
     header: &str,
