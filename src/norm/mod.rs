@@ -4,4 +4,4 @@ pub mod hinf;
 mod peak;
 
 pub use hinf::{hinf_norm, HinfNorm, HinfOptions, Stability};
-pub use peak::{refine_peak, refine_peak_tol, zpk_peak};
+pub use peak::{horner_jw, refine_peak, refine_peak_tol, tf_peak, zpk_peak};

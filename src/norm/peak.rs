@@ -141,13 +141,11 @@ fn brent_max(g: &mut impl FnMut(f64) -> f64, a: f64, b: f64, c: f64, fb: f64, to
 
 /// The peak of `|k Π(jω − zᵢ)/Π(jω − pᵢ)|` (a stable SISO zero–pole–gain model), evaluated in
 /// product form, which is accurate to a few roundoffs at every `ω`, also inside a cluster of
-/// lightly damped poles where any realisation's frequency response is not. Candidates: a
-/// logarithmic grid, and around every pole its own frequency ± multiples of its damping; the
-/// best few are refined. A dense check, not a certificate. Returns `(value, ω)`.
+/// lightly damped poles where any realisation's frequency response is not. A dense check, not
+/// a certificate ([`peak_near_poles`]). Returns `(value, ω)`.
 pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg::C64], hints: &[f64]) -> (f64, f64) {
-    use crate::linalg::C64;
     let mag = |w: f64| {
-        let s = C64::new(0.0, w);
+        let s = crate::linalg::C64::new(0.0, w);
         let mut v = gain.abs();
         for z in zeros {
             v *= (s - z).norm();
@@ -161,6 +159,64 @@ pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg:
             v
         }
     };
+    peak_near_poles(mag, zeros, poles, hints)
+}
+
+/// The peak of `|num(jω)/den(jω)|` for polynomial coefficients (descending powers), each
+/// polynomial evaluated by compensated Horner ([`horner_jw`]): as accurate as twice the working
+/// precision allows, so the value is the file's model's, also where the coefficients place a
+/// cluster of poles only roughly and a realisation of them is off. `poles` (approximate, e.g.
+/// the roots of `den`) only place the candidates. A dense check, not a certificate. Returns
+/// `(value, ω)`.
+pub fn tf_peak(num: &[f64], den: &[f64], poles: &[crate::linalg::C64], hints: &[f64]) -> (f64, f64) {
+    let mag = |w: f64| {
+        let v = horner_jw(num, w).norm() / horner_jw(den, w).norm();
+        if v.is_nan() {
+            0.0
+        } else {
+            v
+        }
+    };
+    peak_near_poles(mag, &[], poles, hints)
+}
+
+/// `p(jω)` for real coefficients `c` in descending powers, by compensated Horner (Graillat,
+/// Langlois & Louvet 2005) on the even and odd parts: `p(jω) = E(−ω²) + jω O(−ω²)`. The result
+/// is as accurate as if computed in twice the working precision, then rounded.
+pub fn horner_jw(c: &[f64], w: f64) -> crate::linalg::C64 {
+    use crate::linalg::dot2::{two_prod, two_sum};
+    let x = -w * w;
+    // x itself carries a rounding error: keep it as x + dx.
+    let dx = (-w).mul_add(w, -x);
+    // Compensated Horner of the coefficients of degree ≡ parity (mod 2), highest first.
+    let horner = |parity: usize| {
+        let n = c.len();
+        let mut s = 0.0f64;
+        let mut err = 0.0f64;
+        for (k, &a) in c.iter().enumerate() {
+            let degree = n - 1 - k;
+            if degree % 2 != parity {
+                continue;
+            }
+            let (p, pe) = two_prod(s, x);
+            let (t, te) = two_sum(p, a);
+            err = err * x + s * dx + pe + te;
+            s = t;
+        }
+        s + err
+    };
+    crate::linalg::C64::new(horner(0), w * horner(1))
+}
+
+/// The peak of `mag` over the frequency axis: candidates on a logarithmic grid over the poles'
+/// and zeros' span (three decades beyond), around every pole its own frequency ± multiples of
+/// its damping, and `hints`; the best few are refined. Returns `(value, ω)`.
+fn peak_near_poles(
+    mag: impl Fn(f64) -> f64,
+    zeros: &[crate::linalg::C64],
+    poles: &[crate::linalg::C64],
+    hints: &[f64],
+) -> (f64, f64) {
     let mut cand: Vec<f64> = vec![0.0];
     let scale = poles.iter().chain(zeros).map(|p| p.norm()).filter(|w| *w > 0.0);
     let (lo, hi) = scale.fold((f64::INFINITY, 0.0f64), |(a, b), w| (a.min(w), b.max(w)));
@@ -181,7 +237,7 @@ pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg:
             .map(|p| (p.re.abs() / p.norm().max(1e-300), (p.im.abs() - w).abs()))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map_or(0.1, |x| x.0.clamp(1e-15, 0.1));
-        let (wr, vr, _) = refine_peak_tol(mag, w, width, 1e-10);
+        let (wr, vr, _) = refine_peak_tol(&mag, w, width, 1e-10);
         for c in [(v, w), (vr, wr)] {
             if c.0 > best.0 {
                 best = c;
@@ -194,6 +250,23 @@ pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn compensated_horner_is_exact_where_plain_horner_cancels() {
+        use crate::linalg::C64;
+        // (s² + 1)³ at ω = 1 + 1e-6: the polynomial is about −(2e-6)³ = −8e-18 while its terms
+        // are of order 20; plain Horner in f64 returns cancellation noise, the compensated one
+        // the value to a few digits.
+        let c = [1.0, 0.0, 3.0, 0.0, 3.0, 0.0, 1.0];
+        let w = 1.0 + 1e-6;
+        // (1 − ω²)³ = −((ω − 1)(ω + 1))³: ω − 1 is exact (Sterbenz), so this is right to 1e-15.
+        let exact = -((w - 1.0) * (w + 1.0f64)).powi(3);
+        let v = horner_jw(&c, w);
+        assert!(v.im == 0.0);
+        assert!((v.re - exact).abs() < 1e-3 * exact.abs(), "{} vs {exact}", v.re);
+        let plain = c.iter().fold(C64::new(0.0, 0.0), |a, &x| a * C64::new(0.0, w) + x);
+        assert!((plain.re - exact).abs() > 1e-2 * exact.abs(), "plain Horner was accurate: {}", plain.re);
+    }
 
     #[test]
     fn sharp_resonance_peak_value_to_machine_precision() {

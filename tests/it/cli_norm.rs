@@ -124,3 +124,41 @@ fn regression_zpk_stability_and_norm_are_the_files() {
         assert!((w - at).abs() <= 1e-6 * at, "{}: at {w} vs {at}", file.display());
     }
 }
+
+/// Issue 22: a `[tf]` model's norm is its polynomials', evaluated by compensated Horner, not an
+/// ill-conditioned realisation's. Two 12-pole clusters (six lightly damped pairs near 1 rad/s,
+/// ζ = 0.01 and 0.002, the coefficients as numpy's `poly` expands them). References: mpmath 1.3.0
+/// at 50 digits, the stored coefficients evaluated by Horner in `jω` and maximised by golden
+/// section (120 steps) from a 40 001-point grid. Before: the realisation gave 6.151361430e8 and
+/// 1.782269353e12 (0.1 % low, at 1.00759 instead of 1.00714 rad/s).
+#[test]
+fn regression_tf_cluster_norm_is_the_polynomials() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "num = [1.3434175972679863]\nden = [1.0, 0.11999999999999998, 6.3121, 0.63077, 16.59108993, \
+             1.3257735576, 23.244122397763, 1.3927916846781003, 18.306794228489444, 0.7313434887468014, \
+             7.685079371271652, 0.15355535585465857, 1.3434175972679863]",
+            615136143.770991,
+            1.02444241690425,
+        ),
+        (
+            "num = [1.0936630480168403]\nden = [1.0, 0.024000000000000007, 6.0907589999999985, 0.12181166, \
+             15.456663779882994, 0.24729492662635194, 20.91910031746974, 0.2510153554247166, 15.924908344605843, \
+             0.12739257308789315, 6.465375855040949, 0.025860484290288904, 1.0936630480168403]",
+            1784098823384.61,
+            1.00713782584945,
+        ),
+    ];
+    for (k, (tf, want, at)) in cases.iter().enumerate() {
+        let file = dir.path().join(format!("tf{k}.toml"));
+        std::fs::write(&file, format!("[tf]\n{tf}\n")).unwrap();
+        let out = tune().args(["norm", "--format", "json"]).arg(&file).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let row = &v.as_array().map_or(&v, |a| &a[0]);
+        let (h, w) = (row["hinf"].as_f64().unwrap(), row["peak_rad_s"].as_f64().unwrap());
+        assert!((h - want).abs() <= 1e-9 * want, "case {k}: {h} vs {want}");
+        assert!((w - at).abs() <= 1e-7 * at, "case {k}: at {w} vs {at}");
+    }
+}

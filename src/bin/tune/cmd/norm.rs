@@ -55,6 +55,10 @@ pub fn run(c: Config) -> Result<Exit> {
             Ok(attune::spec::LtiModel::Zpk(z, _)) => Some(z.clone()),
             _ => None,
         };
+        let tf = match model.lti() {
+            Ok(attune::spec::LtiModel::Tf(g)) => Some(g.clone()),
+            _ => None,
+        };
         match hinf_norm(&sys, &opts) {
             Ok(mut r) => {
                 // A [zpk] model's own product form is the reference: where the realisation's
@@ -67,6 +71,26 @@ pub fn run(c: Config) -> Result<Exit> {
                         eprintln!(
                             "note: {}: the realisation gives {}, the file's product form {} at {} rad/s; the product \
                              form is reported (the realisation of these clustered poles is ill-conditioned)",
+                            path.display(),
+                            crate::fmt::num(r.value, 10),
+                            crate::fmt::num(v, 10),
+                            crate::fmt::num(w, 10)
+                        );
+                        r.value = v;
+                        r.peak_rad_s = Some(w);
+                    }
+                }
+                // A [tf] model's own polynomials are the reference: evaluated by compensated
+                // Horner, they give the file's model also where its coefficients place a pole
+                // cluster only roughly and the realisation's response is off.
+                if let (Some(g), true) = (&tf, r.stability.is_stable()) {
+                    let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
+                    let poles = g.poles().unwrap_or_default();
+                    let (v, w) = attune::norm::tf_peak(g.num(), g.den(), &poles, &hints);
+                    if v.is_finite() && (v - r.value).abs() > 1e-9 * v.max(r.value) {
+                        eprintln!(
+                            "note: {}: the realisation gives {}, the file's polynomials (compensated evaluation) {} at \
+                             {} rad/s; the polynomials' value is reported",
                             path.display(),
                             crate::fmt::num(r.value, 10),
                             crate::fmt::num(v, 10),
