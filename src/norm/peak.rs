@@ -142,7 +142,8 @@ fn brent_max(g: &mut impl FnMut(f64) -> f64, a: f64, b: f64, c: f64, fb: f64, to
 /// The peak of `|k Π(jω − zᵢ)/Π(jω − pᵢ)|` (a stable SISO zero–pole–gain model), evaluated in
 /// product form, which is accurate to a few roundoffs at every `ω`, also inside a cluster of
 /// lightly damped poles where any realisation's frequency response is not. A dense check, not
-/// a certificate ([`peak_near_poles`]). Returns `(value, ω)`.
+/// a certificate: a logarithmic grid, and around every pole its own frequency ± multiples of
+/// its damping; the best few are refined. Returns `(value, ω)`.
 pub fn zpk_peak(gain: f64, zeros: &[crate::linalg::C64], poles: &[crate::linalg::C64], hints: &[f64]) -> (f64, f64) {
     let mag = |w: f64| {
         let s = crate::linalg::C64::new(0.0, w);
