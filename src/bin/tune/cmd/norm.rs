@@ -51,46 +51,31 @@ pub fn run(c: Config) -> Result<Exit> {
             }
             _ => c.opts.clone(),
         };
-        let zpk = match model.lti() {
-            Ok(attune::spec::LtiModel::Zpk(z, _)) => Some(z.clone()),
-            _ => None,
-        };
-        let tf = match model.lti() {
-            Ok(attune::spec::LtiModel::Tf(g)) => Some(g.clone()),
-            _ => None,
-        };
         match hinf_norm(&sys, &opts) {
             Ok(mut r) => {
-                // A [zpk] model's own product form is the reference: where the realisation's
-                // value disagrees (a cluster of lightly damped poles), the product form's peak
-                // is reported, and the run says so.
-                if let (Some(z), true) = (&zpk, r.stability.is_stable()) {
-                    let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
-                    let (v, w) = attune::norm::zpk_peak(z.gain, &z.zeros, &z.poles, &hints);
-                    if (v - r.value).abs() > 1e-9 * v.max(r.value) {
-                        eprintln!(
-                            "note: {}: the realisation gives {}, the file's product form {} at {} rad/s; the product \
-                             form is reported (the realisation of these clustered poles is ill-conditioned)",
-                            path.display(),
-                            crate::fmt::num(r.value, 10),
-                            crate::fmt::num(v, 10),
-                            crate::fmt::num(w, 10)
-                        );
-                        r.value = v;
-                        r.peak_rad_s = Some(w);
-                    }
-                }
-                // A [tf] model's own polynomials are the reference: evaluated by compensated
-                // Horner, they give the file's model also where its coefficients place a pole
-                // cluster only roughly and the realisation's response is off.
-                if let (Some(g), true) = (&tf, r.stability.is_stable()) {
-                    let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
-                    let poles = g.poles().unwrap_or_default();
-                    let (v, w) = attune::norm::tf_peak(g.num(), g.den(), &poles, &hints);
+                // The file's own form is the reference where a realisation can be off (a cluster
+                // of lightly damped poles): a [zpk] model's product form, a [tf] model's
+                // polynomials by compensated Horner. Where they disagree with the realisation,
+                // the file's value is reported, and the run says so.
+                let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
+                let reference = match model.lti() {
+                    Ok(attune::spec::LtiModel::Zpk(z, _)) if r.stability.is_stable() => Some((
+                        attune::norm::zpk_peak(z.gain, &z.zeros, &z.poles, &hints),
+                        "product form",
+                        " (the realisation of these clustered poles is ill-conditioned)",
+                    )),
+                    Ok(attune::spec::LtiModel::Tf(g)) if r.stability.is_stable() => Some((
+                        attune::norm::tf_peak(g.num(), g.den(), &g.poles().unwrap_or_default(), &hints),
+                        "polynomials (compensated evaluation)",
+                        "",
+                    )),
+                    _ => None,
+                };
+                if let Some(((v, w), what, why)) = reference {
                     if v.is_finite() && (v - r.value).abs() > 1e-9 * v.max(r.value) {
                         eprintln!(
-                            "note: {}: the realisation gives {}, the file's polynomials (compensated evaluation) {} at \
-                             {} rad/s; the polynomials' value is reported",
+                            "note: {}: the realisation gives {}, the file's {what} {} at {} rad/s; the file's value is \
+                             reported{why}",
                             path.display(),
                             crate::fmt::num(r.value, 10),
                             crate::fmt::num(v, 10),
