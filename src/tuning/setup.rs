@@ -124,7 +124,14 @@ impl Setup {
 
     /// The same loop around another plant (a robust family's member).
     pub fn with_plant(&self, plant: AxisPlant) -> Setup {
-        Setup { plant, ..self.clone() }
+        Setup {
+            plant,
+            loop_: self.loop_.clone(),
+            ws: self.ws,
+            wr: self.wr,
+            disk_alpha_min: self.disk_alpha_min,
+            pade: self.pade,
+        }
     }
 
     /// The synthesis problem: the plant with the loop's delay added, the law, the weights, the

@@ -231,7 +231,6 @@ impl Applied {
             lines: self.notes(),
             json: self.json(),
             sqrt_accel: self.lm.sqrt_accel,
-            normalization_mismatch: self.normalization_mismatch,
         }
     }
 

@@ -179,18 +179,6 @@ pub fn problem_of(setup: &Setup, model_path: &Path) -> Result<Problem> {
     })
 }
 
-/// Builds the synthesis problem of a run ([`Setup::problem`]).
-pub fn build_problem(
-    plant: &AxisPlant,
-    arch: Arch,
-    args: &ProblemArgs,
-    req: &Requirement,
-    model_path: &Path,
-    ap: Option<&crate::cli::autopilot::Applied>,
-) -> Result<Problem> {
-    problem_of(&setup_of(plant, arch, args, req, ap)?, model_path)
-}
-
 /// Splits `yaw.kr` into (`Some(yaw)`, `kr`); checks the axis name.
 fn axis_qualified<'a>(flag: &str, name: &'a str) -> Result<(Option<attune::spec::Axis>, &'a str)> {
     match name.split_once('.') {

@@ -2,7 +2,7 @@
 //!
 //! The arguments validated into a [`Config`] (files read, outputs checked) before any work.
 
-use crate::cli::setup::{build_problem, load_plant, load_requirement, parse_bounds, parse_fix, Loaded};
+use crate::cli::setup::{load_plant, load_requirement, parse_bounds, parse_fix, problem_of, setup_of, Loaded};
 use crate::cli::TuneArgs;
 
 use crate::exit::bad_input;
@@ -130,7 +130,7 @@ pub fn config(args: &TuneArgs) -> Result<Config> {
             Some(c) => Some(c.apply(axis.or(loaded.model.axis), &loaded.model, &path, multi)?),
             None => None,
         };
-        let problem = build_problem(&loaded.plant, arch, &args.problem, &req, &path, applied.as_ref())?;
+        let problem = problem_of(&setup_of(&loaded.plant, arch, &args.problem, &req, applied.as_ref())?, &path)?;
         let fixed = parse_fix(arch, &args.fix, axis)?;
         let mut bounds = parse_bounds(arch, &args.bound, &fixed, axis)?;
         if let Some(ap) = applied.as_mut() {

@@ -32,8 +32,8 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let mut warnings_all = Vec::new();
     for (e, (a, seconds)) in cfg.entries.iter().zip(&analyses) {
         let mut warnings = Report::delay_warnings(&e.problem, a);
-        let section = cfg.applied.as_ref().map(|ap| ap.section());
-        warnings.extend(Report::normalization_warning(a, section.as_ref()));
+        warnings
+            .extend(Report::normalization_warning(a, cfg.applied.as_ref().and_then(|ap| ap.normalization_mismatch)));
         let report = Report {
             model: &model,
             model_name: loaded.model.name.as_deref(),

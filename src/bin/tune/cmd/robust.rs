@@ -199,8 +199,7 @@ pub fn run(cfg: Config) -> Result<Exit> {
     let a = analyze(&problem, &res.gains).with_context(|| path.display().to_string())?;
     let model_str = path.display().to_string();
     let mut warnings = Report::delay_warnings(&problem, &a);
-    let section = applied.as_ref().map(|ap| ap.section());
-    warnings.extend(Report::normalization_warning(&a, section.as_ref()));
+    warnings.extend(Report::normalization_warning(&a, applied.as_ref().and_then(|ap| ap.normalization_mismatch)));
     if res.pade != problem.pade {
         warnings.push(format!(
             "the family's Padé order was raised from {} to {} so that J_R <= 1 holds with the exact delay over the ranges",
@@ -350,7 +349,7 @@ pub fn analyze_gains(cfg: &crate::cli::analyze::Config, lf: &LoadedFamily) -> Re
             seconds,
             warnings: {
                 let mut w = Report::delay_warnings(&e.problem, &a);
-                w.extend(Report::normalization_warning(&a, applied.map(|ap| ap.section()).as_ref()));
+                w.extend(Report::normalization_warning(&a, applied.and_then(|ap| ap.normalization_mismatch)));
                 w
             },
             notes: lf.nominal.frd.iter().map(|f| f.note()).collect(),

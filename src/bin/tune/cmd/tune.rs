@@ -31,8 +31,7 @@ fn report<'a>(job: &'a Job, done: &'a Done, seed: u64) -> Report<'a> {
     let a = &res.analysis;
     let problem = done.problem.as_ref().unwrap_or(&job.problem);
     let mut warnings = Report::delay_warnings(problem, a);
-    let section = job.applied.as_ref().map(|ap| ap.section());
-    warnings.extend(Report::normalization_warning(a, section.as_ref()));
+    warnings.extend(Report::normalization_warning(a, job.applied.as_ref().and_then(|ap| ap.normalization_mismatch)));
     if problem.pade != job.problem.pade {
         warnings.push(format!(
             "the Padé order was raised from {} to {} so that the constraints hold with the exact delay",

@@ -115,9 +115,6 @@ pub struct AutopilotSection {
     pub json: Value,
     /// ArduPilot's sqrt-controller limit (rad/s²), for the linear range of the design's gains.
     pub sqrt_accel: Option<f64>,
-    /// The model's input is another autopilot's normalised torque: whose, and the quad-X
-    /// factor that converts the model's gain to this loop's.
-    pub normalization_mismatch: Option<(&'static str, f64)>,
 }
 
 impl Report<'_> {
@@ -140,9 +137,10 @@ pub struct Extra {
 
 impl Report<'_> {
     /// The actuator disk margin against the gain error of a model normalised for another
-    /// autopilot (about 3 dB on a quad X), when there is one.
-    pub fn normalization_warning(a: &Analysis, ap: Option<&AutopilotSection>) -> Option<String> {
-        let (whose, factor) = ap?.normalization_mismatch?;
+    /// autopilot (about 3 dB on a quad X): `mismatch` is whose normalisation the model has and
+    /// the quad-X factor to this loop's ([`crate::cli::autopilot::Applied::normalization_mismatch`]).
+    pub fn normalization_warning(a: &Analysis, mismatch: Option<(&'static str, f64)>) -> Option<String> {
+        let (whose, factor) = mismatch?;
         let db = 20.0 * factor.log10();
         let margin = a.metrics.input_disk_gain_margin_db().filter(|_| a.stable);
         let verdict = match margin {
