@@ -19,10 +19,12 @@
 //!    whole record is fitted and the verdict is at most "unverified";
 //! 6. the fit ([`fit`]), every candidate order, the lowest information criterion chosen; a
 //!    model with a pole above the Nyquist frequency, no delay or a negative gain is refused;
-//!    the fits about as good as the best must agree on the delay to 1 ms, or it is said;
+//!    the fits about as good as the best must agree on the delay to 1 ms, or it is said; so
+//!    must the phase slope at the top of the band ([`delay`]), which no pole or zero bends;
 //! 7. the verdict ([`Verdict`]): "identified" needs a variance accounted for (VAF) of at least
 //!    [`VAF_IDENTIFIED`] on the held-out, excited segment, in the band.
 
+pub mod delay;
 pub mod entry;
 pub mod fit;
 pub mod signals;
@@ -197,6 +199,9 @@ pub struct Identification {
     pub model: Option<Fitted>,
     /// The delays (s) of the fits about as good as the best ([`DELAY_PEERS`]): min and max.
     pub delay_range: Option<(f64, f64)>,
+    /// The delay from the measured phase's slope at the top of the band ([`delay`]), the
+    /// chosen model's poles and zeros playing no part.
+    pub delay_check: Option<delay::DelayEstimate>,
     /// VAF (%) on the held-out segment (or in-sample, when nothing could be held out).
     pub vaf_percent: Option<f64>,
     /// The held-out segment (s); `None` when nothing excited could be held out.
@@ -390,6 +395,7 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
         candidates: Vec::new(),
         model: None,
         delay_range: None,
+        delay_check: None,
         vaf_percent: None,
         holdout_s: None,
         validation: Vec::new(),
@@ -590,6 +596,21 @@ pub fn identify(sig: &Signals, opts: &IdentifyOptions) -> Result<Identification>
             "the identified delay is {} ms, implausibly long (over 100 ms): check that the input and output are the same \
              axis and the time stamps",
             crate::fmt_short(tau * 1e3, 4)
+        ));
+    }
+    // The delay, cross-checked against the phase slope, which the fit's poles and zeros
+    // cannot bend.
+    out.delay_check = delay::phase_slope(&out.frd, band, &best.model);
+    if let Some(e) = out.delay_check.filter(|e| e.disagrees(tau)) {
+        out.warnings.push(format!(
+            "the phase slope over {}-{} rad/s gives a delay of {} ± {} ms, the fit {} ms: the fit's poles and zeros \
+             are trading against the delay (inside the band a pole at p rad/s looks like 1/p s of delay); fit again \
+             with --delay at the slope's value and compare the costs",
+            crate::fmt_short(e.band.0, 3),
+            crate::fmt_short(e.band.1, 3),
+            crate::fmt_short(e.delay * 1e3, 3),
+            crate::fmt_short(e.sigma * 1e3, 2),
+            crate::fmt_short(tau * 1e3, 3)
         ));
     }
     // Validation in the time domain, in the band.

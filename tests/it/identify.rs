@@ -454,6 +454,12 @@ fn the_independent_simulator_s_flights_are_identified_within_1_db_5_deg_and_1_ms
             worst_db < 1.0 && worst_deg < 5.0 && dtau < 1e-3,
             "{log}: {worst_db} dB, {worst_deg}°, delay off {dtau} s"
         );
+        // The phase slope's delay agrees with the fit's (and with the truth, within its error).
+        let dc = &v["delay_check"];
+        let (slope, sigma) = (dc["delay_s"].as_f64().unwrap(), dc["sigma_s"].as_f64().unwrap());
+        eprintln!("  phase slope {:.2} ± {:.2} ms", slope * 1e3, sigma * 1e3);
+        assert_eq!(dc["disagrees"], false, "{log}: {dc}");
+        assert!((slope - truth.delay()).abs() < 2.0 * sigma + 0.5e-3, "{log}: {dc}");
         // A single sweep with a trailing hover holds nothing excited out: never "identified".
         if log != "E1_rate_multisine" {
             assert!(v["verdict"].as_str().unwrap().starts_with("unverified"), "{log}: {}", v["verdict"]);
@@ -476,6 +482,26 @@ fn the_independent_simulator_s_flights_are_identified_within_1_db_5_deg_and_1_ms
             let jr_max = 1.05;
             assert!(flown.jr <= jr_max, "{log} {req}: J_R {}", flown.jr);
         }
+    }
+}
+
+#[test]
+fn a_delay_that_poles_and_zeros_stand_in_for_is_reported() {
+    let path = std::path::Path::new(SHARED).join("logs/D1_rate_chirp.ulg");
+    if !path.is_file() {
+        eprintln!("skipped: {SHARED} is absent (the shared reference flights are not part of the crate)");
+        return;
+    }
+    // The delay fixed 3 ms short of the truth's 4.5: a pole near 360 rad/s takes its place and
+    // the fit still looks good (J ≈ 0.5); the phase slope, which no pole bends, says so.
+    for (delay, order) in [("0.0015", "4/1"), ("0.007", "3/2")] {
+        let (code, v) = tune_json(&["identify", path.to_str().unwrap(), "--axis", "pitch", "--delay", delay]);
+        assert_eq!(code, Some(0), "{v}");
+        assert_eq!(v["model"]["order"], order, "{v}");
+        assert!(v["fit_cost"].as_f64().unwrap() < 1.0, "{v}");
+        assert_eq!(v["delay_check"]["disagrees"], true, "{}", v["delay_check"]);
+        let warned = v["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("phase slope"));
+        assert!(warned, "{}", v["warnings"]);
     }
 }
 

@@ -151,6 +151,9 @@ pub fn run(c: Config) -> Result<Exit> {
                 "excitation_entry": id.entry.map(|e| e.entry.name()),
                 "setpoint_feedback_share": id.entry.map(|e| e.feedback_share),
                 "delay_range_s": id.delay_range.map(|d| [d.0, d.1]),
+                "delay_check": id.delay_check.map(|e| json!({"method": "phase slope", "delay_s": e.delay,
+                    "sigma_s": e.sigma, "band_rad_s": [e.band.0, e.band.1], "points": e.points,
+                    "disagrees": m.is_some_and(|m| e.disagrees(m.model.delay())), "inconclusive": e.inconclusive()})),
                 "coherence_min": id.coherence_min,
                 "fit_cost": m.map(|m| m.cost),
                 "vaf_percent": id.vaf_percent,
@@ -237,6 +240,22 @@ fn text(
             id.vaf_percent.map_or("-".into(), |v| num(v, 3)),
             if id.holdout_s.is_some() { "on the held-out segment" } else { "in-sample (not a validation)" }
         );
+        if let Some(e) = &id.delay_check {
+            let verdict = if e.disagrees(m.model.delay()) {
+                "disagrees (see the warning)"
+            } else if e.inconclusive() {
+                "agrees within its error, which is too large here to resolve 1 ms"
+            } else {
+                "agrees"
+            };
+            s += &format!(
+                "delay      {} ± {} ms from the phase slope over {}-{} rad/s (no poles or zeros): {verdict}\n",
+                num(e.delay * 1e3, 3),
+                num(e.sigma * 1e3, 2),
+                num(e.band.0, 3),
+                num(e.band.1, 4)
+            );
+        }
         let others: Vec<String> = id
             .candidates
             .iter()
