@@ -6,9 +6,10 @@
 //! powers of `1/ω` (`arctan(ω/p) = π/2 − p/ω + p³/(3ω³) − …`). Over the top half of the band (in
 //! log frequency) the measured phase is fitted by weighted least squares to that form, each
 //! point weighted by its phase variance (the random error from its coherence and averages);
-//! `τ` is the slope. Its standard error comes from the same weights, scaled up by the residual
-//! scatter when that is larger.
-//!
+//! `τ` is the slope. Its standard error is the larger of the weights' (scaled up by the
+//! residual scatter when that is larger) and the jackknife's: over an octave or two, four
+//! terms make the slope sensitive to single points, which the weights alone do not count.
+
 //! Two things this cannot see, and the report says so where they matter:
 //! - a pole or zero *above* the band is, inside the band, indistinguishable from delay
 //!   (`arctan(ω/p) ≈ ω/p`): every estimate from in-band data, this one and the fit alike, counts
@@ -20,8 +21,8 @@
 //!   reported with it, and the comparison is said to be inconclusive.
 //!
 //! On the four independent flights of `docs/reference/identify.md` (true delays 4.5 and 15 ms)
-//! it gives 4.49 ± 0.56, 2.57 ± 1.3, 51 ± 54 and 15.1 ± 5.3 ms; on the small quad's exact
-//! phase the form's bias is about 0.3 ms.
+//! it gives 4.49 ± 1.2, 2.57 ± 1.3, 51 ± 58 and 15.1 ± 12 ms: it resolves a disagreement of
+//! about 2.5 ms on the best of them, and says when it cannot resolve 1 ms.
 
 use super::spectra::FrdPoint;
 use super::DELAY_AGREEMENT;
@@ -99,18 +100,42 @@ pub fn phase_slope(frd: &[FrdPoint], band: (f64, f64), model: &TransferFunction)
         mode_ph.push(mode_ph.last().map_or(v, |&prev| crate::lti::frd::unwrap_near(v, prev)));
     }
     let n = sel.len();
-    let k = 4; // a, τ, b, c
+    // The phase's standard deviation (rad) is about |G|'s relative random error.
+    let sd: Vec<f64> = sel.iter().map(|p| p.random_error.max(1e-4)).collect();
+    let target: Vec<f64> = (0..n).map(|i| measured[i] - mode_ph[i]).collect();
+    let (delay, sigma_ls) = weighted_fit(&sel, &target, &sd)?;
+    // Over an octave or two, four terms make the slope sensitive to single points (a point at
+    // the top that the excitation only leaks into moves it by milliseconds): the jackknife's
+    // spread counts that, where the weights alone do not.
+    let mut leave_one_out = Vec::with_capacity(n);
+    for i in 0..n {
+        let keep = |v: &[f64]| v.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| *x).collect::<Vec<f64>>();
+        let pts: Vec<&FrdPoint> = sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, p)| *p).collect();
+        leave_one_out.push(weighted_fit(&pts, &keep(&target), &keep(&sd))?.0);
+    }
+    let mean = leave_one_out.iter().sum::<f64>() / n as f64;
+    let jack = ((n - 1) as f64 / n as f64 * leave_one_out.iter().map(|t| (t - mean).powi(2)).sum::<f64>()).sqrt();
+    let sigma = sigma_ls.max(jack);
+    (delay.is_finite() && sigma.is_finite()).then_some(DelayEstimate {
+        delay,
+        sigma,
+        band: (sel[0].omega, sel[n - 1].omega),
+        points: n,
+    })
+}
+
+/// Weighted least squares of `target` on `a − ωτ + b/ω + c/ω³` with standard deviations `sd`:
+/// `(τ, τ's standard error)`, the error scaled up by the residual scatter when that is larger.
+fn weighted_fit(sel: &[&FrdPoint], target: &[f64], sd: &[f64]) -> Option<(f64, f64)> {
+    let (n, k) = (sel.len(), 4);
     let mut a = DMatrix::<f64>::zeros(n, k);
     let mut y = DVector::<f64>::zeros(n);
     for (i, p) in sel.iter().enumerate() {
-        // The phase's standard deviation (rad) is about |G|'s relative random error.
-        let sd = p.random_error.max(1e-4);
         let w = p.omega;
-        let row = [1.0, -w, 1.0 / w, 1.0 / (w * w * w)];
-        for (j, v) in row.iter().enumerate() {
-            a[(i, j)] = v / sd;
+        for (j, v) in [1.0, -w, 1.0 / w, 1.0 / (w * w * w)].iter().enumerate() {
+            a[(i, j)] = v / sd[i];
         }
-        y[i] = (measured[i] - mode_ph[i]) / sd;
+        y[i] = target[i] / sd[i];
     }
     // Columns scaled to unit norm, so the normal equations are well conditioned across the
     // powers of ω.
@@ -118,20 +143,11 @@ pub fn phase_slope(frd: &[FrdPoint], band: (f64, f64), model: &TransferFunction)
     for (j, s) in scale.iter().enumerate() {
         a.column_mut(j).scale_mut(1.0 / s);
     }
-    let svd = a.clone().svd(true, true);
-    let x = svd.solve(&y, 1e-12).ok()?;
+    let x = a.clone().svd(true, true).solve(&y, 1e-12).ok()?;
     let r = &y - &a * &x;
     let s2 = (r.norm_squared() / (n - k).max(1) as f64).max(1.0);
-    let ata = a.transpose() * &a;
-    let cov = ata.try_inverse()?;
-    let delay = x[1] / scale[1];
-    let sigma = (cov[(1, 1)] * s2).sqrt() / scale[1];
-    (delay.is_finite() && sigma.is_finite()).then_some(DelayEstimate {
-        delay,
-        sigma,
-        band: (sel[0].omega, sel[n - 1].omega),
-        points: n,
-    })
+    let cov = (a.transpose() * &a).try_inverse()?;
+    Some((x[1] / scale[1], (cov[(1, 1)] * s2).sqrt() / scale[1]))
 }
 
 #[cfg(test)]
@@ -159,7 +175,10 @@ mod tests {
     #[test]
     fn the_slope_finds_the_delay_of_a_rate_plant_without_its_poles() {
         // The independent flights' small quad (truth D): 3/1 with 4.5 ms.
-        let g = TransferFunction::new(vec![3200.0, 16000.0], vec![1.0, 45.0, 260.0, 1200.0]).unwrap().with_delay(0.0045).unwrap();
+        let g = TransferFunction::new(vec![3200.0, 16000.0], vec![1.0, 45.0, 260.0, 1200.0])
+            .unwrap()
+            .with_delay(0.0045)
+            .unwrap();
         let e = phase_slope(&frd(&g, &log_grid(10.0, 150.0, 60), 0.01), (10.0, 150.0), &g).unwrap();
         assert!((e.delay - 0.0045).abs() < 0.5e-3, "{e:?}");
         assert!(!e.disagrees(0.0045));

@@ -725,3 +725,39 @@ fn a_gentle_sweep_in_turbulence_with_noise_and_a_dropout_is_identified_within_th
         assert!(e_db < max_db && e_deg < max_deg, "ω {w}: {e_db} dB, {e_deg}°");
     }
 }
+
+#[test]
+fn a_torque_side_multisine_without_a_logged_injection_is_found_at_the_command() {
+    // A Schroeder multisine (10 s period, 0.2-22 Hz) added to the torque command, nothing but u,
+    // y and r logged: the entry test sees it from the setpoint, which carries only the attitude
+    // loop's feedback, and the direct estimate follows.
+    let mut f = Flight::reference();
+    f.torque_sweep = Some(0.1);
+    f.multisine = Some(10.0);
+    f.chirp.0 = 1.0;
+    f.doublets = (6.0, 0.05);
+    let (u, y, r) = f.fly();
+    let (sig, _) = uniform(&u, &y, Some(&r), 4.0, 96.0).unwrap();
+    let id = identify(&sig, &IdentifyOptions::default()).unwrap();
+    assert!(id.unsupported.is_none(), "{:?}", id.unsupported);
+    assert_eq!(id.method, Method::Direct, "{}", id.method_reason);
+    assert_eq!(id.entry.unwrap().entry, attune::ident::Entry::Command);
+    // The phase slope's error is large over this band's top octave (two points at the top, which
+    // the highest line only leaks into, move it by milliseconds) and it must say so, not flag.
+    let dc = id.delay_check.unwrap();
+    assert!(!dc.disagrees(id.model.as_ref().unwrap().model.delay()), "{dc:?}");
+    let m = id.model.as_ref().unwrap();
+    let truth = f.logged_response();
+    let (lo, hi) = id.band.unwrap();
+    assert!(lo <= 40.0 && hi >= 100.0, "band {lo}-{hi}");
+    for w in attune::lti::log_grid(lo, 100.0, 100) {
+        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
+        assert!(
+            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
+            "ω {w}: {} dB, {}°",
+            db(a) - db(b),
+            phase_err(a, b)
+        );
+    }
+    assert!((m.model.delay() - equivalent_delay(&f)).abs() < 1e-3, "delay {}", m.model.delay());
+}

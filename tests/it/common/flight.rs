@@ -43,6 +43,10 @@ pub struct Flight {
     /// (normalised torque), as on-board system-identification modes inject them, and the rate
     /// setpoint carries only the attitude loop's feedback.
     pub torque_sweep: Option<f64>,
+    /// `Some(period)`: in place of the chirp, a Schroeder-phased multisine of the same rms
+    /// amplitude, every line `k/period` Hz between the chirp's start and end frequencies, for
+    /// the chirp's length.
+    pub multisine: Option<f64>,
     pub seed: u64,
 }
 
@@ -66,6 +70,7 @@ impl Flight {
             gyro_noise: 0.01,
             jitter: 20e-6,
             torque_sweep: None,
+            multisine: None,
             seed: 1,
         }
     }
@@ -122,7 +127,9 @@ impl Flight {
             if k % self.att_every == 0 {
                 r_att = -kr * theta;
                 let tc = t - self.t_chirp;
-                let sweep = if (0.0..len).contains(&tc) {
+                let sweep = if let (true, Some(period)) = ((0.0..len).contains(&tc), self.multisine) {
+                    multisine(amp, f0, f1, period, tc)
+                } else if (0.0..len).contains(&tc) {
                     let b = (f1 / f0).ln() / len;
                     amp * (2.0 * std::f64::consts::PI * f0 * ((b * tc).exp() - 1.0) / b).sin()
                 } else if tc > len + 2.0 {
@@ -167,6 +174,21 @@ impl Flight {
         }
         (u_log, y_log, r_log, d_log)
     }
+}
+
+/// A Schroeder-phased multisine at `t`: lines `k/period` Hz over `f0`-`f1` Hz, rms `amp`
+/// (phases `−πk(k−1)/N`, which keep the crest factor low).
+fn multisine(amp: f64, f0: f64, f1: f64, period: f64, t: f64) -> f64 {
+    let (k0, k1) = ((f0 * period).ceil().max(1.0) as usize, (f1 * period).floor() as usize);
+    let n = (k1 + 1).saturating_sub(k0).max(1);
+    let a = amp * (2.0 / n as f64).sqrt();
+    (k0..=k1)
+        .enumerate()
+        .map(|(i, k)| {
+            let ph = -std::f64::consts::PI * (i * (i + 1)) as f64 / n as f64;
+            a * (2.0 * std::f64::consts::PI * k as f64 * t / period + ph).cos()
+        })
+        .sum()
 }
 
 fn gauss(rng: &mut impl Rng) -> f64 {
