@@ -56,5 +56,38 @@ fn bench_hinf(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_hinf);
+/// The model as an `[ss]` model file, every number with 17 significant digits.
+fn ss_file(sys: &StateSpace) -> String {
+    let rows = |m: &DMatrix<f64>| {
+        let r: Vec<String> = (0..m.nrows())
+            .map(|i| {
+                format!("[{}]", (0..m.ncols()).map(|j| format!("{:.16e}", m[(i, j)])).collect::<Vec<_>>().join(", "))
+            })
+            .collect();
+        format!("[{}]", r.join(", "))
+    };
+    format!("[ss]\na = {}\nb = {}\nc = {}\nd = {}\n", rows(sys.a()), rows(sys.b()), rows(sys.c()), rows(sys.d()))
+}
+
+/// What `tune norm` does per file once it has the text: parse, check, realise, norm (the
+/// whole-process comparison with AB13DD is `benches/norm_vs_ab13dd.py`).
+fn bench_file(c: &mut Criterion) {
+    let mut group = c.benchmark_group("hinf_file");
+    let opts = HinfOptions::default();
+    for n in [8usize, 16] {
+        let files: Vec<String> = (0..8).map(|s| ss_file(&random_stable(n, 1, 1, 100 + s))).collect();
+        group.bench_with_input(BenchmarkId::from_parameter(format!("parse_and_norm_n{n}")), &files, |bch, files| {
+            let mut i = 0;
+            bch.iter(|| {
+                i = (i + 1) % files.len();
+                let model = attune::spec::Model::parse(black_box(&files[i])).unwrap();
+                let sys = model.lti().unwrap().to_ss();
+                black_box(hinf_norm(&sys, &opts).unwrap().value)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_hinf, bench_file);
 criterion_main!(benches);

@@ -25,7 +25,7 @@
 //! unstable_poles = 0        # of G(s): data cannot show them (default 0)
 //! ```
 
-use super::model_checks::{plausibility_warnings, pole_span};
+use super::model_checks::{plausibility_warnings, pole_span, Form};
 use super::{finite, parse_toml, positive};
 use crate::error::SpecError;
 use crate::lti::{StateSpace, TransferFunction, Zpk};
@@ -425,9 +425,13 @@ impl Model {
             LtiModel::Tf(g) | LtiModel::Zpk(_, g) => g.delay(),
             LtiModel::Ss(s) => s.input_delay().iter().chain(s.output_delay()).copied().fold(0.0, f64::max),
         };
-        let tf = lti.to_tf().ok();
-        let (warnings, rate_warnings) =
-            plausibility_warnings(delay, tf.as_ref(), matches!(lti, LtiModel::Tf(_)), delay_given);
+        // The checks read poles: a state-space model's are its eigenvalues (converting it to a
+        // transfer function only for them was half of `tune norm`'s time on a 16-state model).
+        let (warnings, rate_warnings) = match &lti {
+            LtiModel::Tf(g) => plausibility_warnings(delay, Some(Form::Tf(g)), delay_given),
+            LtiModel::Zpk(_, g) => plausibility_warnings(delay, Some(Form::Zpk(g)), delay_given),
+            LtiModel::Ss(s) => plausibility_warnings(delay, s.poles().ok().map(Form::Ss), delay_given),
+        };
         Ok(Model {
             name: doc.name,
             axis: doc.axis,

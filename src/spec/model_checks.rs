@@ -4,6 +4,7 @@
 
 use super::model_doc::lti_err;
 use crate::error::SpecError;
+use crate::linalg::C64;
 use crate::lti::TransferFunction;
 
 /// Refuses a denominator whose poles span more than twelve decades: such a model cannot be
@@ -30,10 +31,19 @@ pub(super) fn pole_span(key: &str, g: &TransferFunction) -> Result<(), SpecError
 /// See [`Model::warnings`] and [`Model::rate_warnings`]: `(general, rate-loop)`.
 /// `delay`: the model's (largest) delay; `g`: its transfer function when it has one; `tf_given`:
 /// the file gave it as `[tf]` coefficients.
+/// What [`plausibility_warnings`] reads of a model.
+pub(super) enum Form<'a> {
+    /// Given as `[tf]`: coefficients, which can be z-domain ones or place a cluster poorly.
+    Tf(&'a TransferFunction),
+    /// Given as `[zpk]`.
+    Zpk(&'a TransferFunction),
+    /// Given as `[ss]`: its poles (the eigenvalues of `A`).
+    Ss(Vec<C64>),
+}
+
 pub(super) fn plausibility_warnings(
     delay: f64,
-    g: Option<&TransferFunction>,
-    tf_given: bool,
+    form: Option<Form<'_>>,
     delay_given: bool,
 ) -> (Vec<String>, Vec<String>) {
     let mut w = Vec::new();
@@ -52,11 +62,18 @@ pub(super) fn plausibility_warnings(
             delay / 1000.0
         ));
     }
-    let Some(g) = g else { return (w, rate) };
-    if let Ok(poles) = g.poles() {
+    let Some(form) = form else { return (w, rate) };
+    // The poles, the denominator (empty for `[ss]`) and whether a zero at 0 cancels a pole there.
+    let (poles, den, zero_at_origin, tf) = match form {
+        Form::Tf(g) | Form::Zpk(g) => {
+            (g.poles().ok(), g.den().to_vec(), g.num().last() == Some(&0.0), matches!(form, Form::Tf(_)).then_some(g))
+        }
+        // The coefficient checks are about typed coefficients: a state-space model has none.
+        Form::Ss(p) => (Some(p), Vec::new(), false, None),
+    };
+    if let Some(poles) = &poles {
         // z-domain coefficients typed as s-domain: den = [1, -2.9, 2.81, -0.909] has poles near +1,
         // near the unit circle, and alternating signs.
-        let den = g.den();
         let alternating = den.len() >= 3 && den.windows(2).all(|p| p[0] * p[1] < 0.0);
         let near_one = poles.iter().all(|p| (p.norm() - 1.0).abs() < 0.2);
         if alternating && near_one && poles.iter().any(|p| p.re > 0.0) {
@@ -68,9 +85,8 @@ pub(super) fn plausibility_warnings(
             );
         }
         // An angle output: a pole at s = 0 (θ = q/s) where a rate model has none.
-        if poles.iter().any(|p| p.norm() <= 1e-9 * poles.iter().map(|p| p.norm()).fold(1.0, f64::max))
-            && g.num().last() != Some(&0.0)
-        {
+        let scale = poles.iter().map(|p| p.norm()).fold(1.0, f64::max);
+        if poles.iter().any(|p| p.norm() <= 1e-9 * scale) && !zero_at_origin {
             rate.push(
                 "the model has a pole at s = 0: is its output the angle rather than the body rate? attune adds the \
                  integrator θ = q/s itself; give the rate model (moment -> rad/s)"
@@ -78,7 +94,7 @@ pub(super) fn plausibility_warnings(
             );
         }
     }
-    if tf_given {
+    if let Some(g) = tf {
         if let Some(spread) = pole_sensitivity(g) {
             w.push(format!(
                 "the [tf] coefficients place the poles only to {spread:.1e} relative (a cluster of close poles): \

@@ -148,7 +148,12 @@ pub(super) fn matrix(
             ));
         }
         for (j, &x) in r.iter().enumerate() {
-            representable(&format!("{key}[{i}][{j}]"), finite(&format!("{key}[{i}][{j}]"), x)?)?;
+            // The key is written only for an error (a 16x16 matrix is 256 of them).
+            let ok = x.is_finite() && (x == 0.0 || x.abs() >= f64::MIN_POSITIVE) && x.abs() <= 1e150;
+            if !ok {
+                let k = format!("{key}[{i}][{j}]");
+                representable(&k, finite(&k, x)?)?;
+            }
         }
     }
     // An empty matrix written as [] takes its shape from the others.
