@@ -18,11 +18,14 @@
 //! * [`hqr`]: eigenvalues of an upper Hessenberg matrix by the Francis double-shift QR
 //!   iteration, with an explicit iteration cap,
 //! * [`hess_solve`]: solves `(s I − H) X = B` for complex `s` in `O(n²)` per right-hand side,
-//!   the workhorse of frequency responses.
+//!   the workhorse of frequency responses,
+//! * [`dd`]: `(sI − A)⁻¹B` in double-double, where a realisation is too ill-conditioned for
+//!   double precision.
 //!
 //! All matrices are nalgebra's column-major `DMatrix<f64>`.
 
 pub mod balance;
+pub mod dd;
 pub mod dot2;
 pub mod eig;
 pub mod hamiltonian;

@@ -5,6 +5,10 @@ use crate::linalg::hess_solve::HessSolver;
 use crate::linalg::{Hessenberg, C64};
 use nalgebra::DMatrix;
 
+/// The last iterative-refinement correction, relative to the solution, below which a refined
+/// evaluation counts as converged.
+pub const REFINED_TO: f64 = 1e-11;
+
 /// A workspace for evaluating `G(s) = C (sI − A)⁻¹ B + D` at many points.
 ///
 /// Construction balances `A`, reduces it to Hessenberg form `A = Q H Qᵀ` and stores
@@ -94,15 +98,24 @@ impl FreqResponse {
     /// compensated (twice working precision) arithmetic, and a compensated `C x`. About three
     /// times the cost of a plain evaluation; used for reported values, not inside searches.
     pub fn eval_rational_refined(&mut self, s: C64) -> DMatrix<C64> {
+        self.eval_rational_checked(s).0
+    }
+
+    /// [`eval_rational_refined`](Self::eval_rational_refined), and whether the refinement
+    /// converged: the last correction is below [`REFINED_TO`] of the solution. Where it is not,
+    /// `sI − A` is too ill-conditioned for double precision (κ·ε is not small) and the value can
+    /// be off by percent; [`eval_rational_dd`](Self::eval_rational_dd) is then the evaluation.
+    pub fn eval_rational_checked(&mut self, s: C64) -> (DMatrix<C64>, bool) {
         use crate::linalg::dot2::Dot2;
+        let mut converged = true;
         let (p, m, n) = (self.d.nrows(), self.d.ncols(), self.order());
         let mut g = DMatrix::from_fn(p, m, |i, j| C64::new(self.d[(i, j)], 0.0));
         if n == 0 {
-            return g;
+            return (g, true);
         }
         if !self.solver.factor(s) {
             g.iter_mut().for_each(|z| *z = C64::new(f64::INFINITY, 0.0));
-            return g;
+            return (g, false);
         }
         let (sr, si) = (s.re, s.im);
         let mut x = vec![C64::new(0.0, 0.0); n];
@@ -129,6 +142,10 @@ impl FreqResponse {
                     x[i] += acc;
                 }
                 if step == 2 {
+                    // ‖Q y‖ = ‖y‖: the last correction against the solution.
+                    let dx = y.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+                    let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+                    converged &= dx.is_finite() && dx <= REFINED_TO * xn;
                     break;
                 }
                 for i in 0..n {
@@ -158,7 +175,15 @@ impl FreqResponse {
                 g[(i, j)] = C64::new(re.value(), im.value());
             }
         }
-        g
+        (g, converged)
+    }
+
+    /// `C (sI − A)⁻¹ B + D` solved in double-double on the balanced model's exact entries
+    /// ([`crate::linalg::dd`]): right to about 1e-32·κ(sI − A), at `n³` double-double
+    /// operations. Infinite at a pole.
+    pub fn eval_rational_dd(&self, s: C64) -> DMatrix<C64> {
+        crate::linalg::dd::transfer(&self.a_bal, &self.b_bal, &self.c_bal, &self.d, s)
+            .unwrap_or_else(|| DMatrix::from_element(self.d.nrows(), self.d.ncols(), C64::new(f64::INFINITY, 0.0)))
     }
 
     /// SISO shortcut for [`eval_rational`](Self::eval_rational) (entry (0, 0)).

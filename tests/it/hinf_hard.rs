@@ -279,3 +279,51 @@ fn worst_error_over_a_seeded_set() {
     assert!(count >= 150, "only {count} stable cases");
     eprintln!("double-double check: {count} models, worst relative error {worst:.2e} ({worst_case})");
 }
+
+fn naive_ws(pade: usize, [kp, ki, kd, kr]: [f64; 4]) -> StateSpace {
+    let tf = |n: &[f64], d: &[f64]| TransferFunction::new(n.to_vec(), d.to_vec()).unwrap().to_ss();
+    let g = tf(&[9216.69, 23244.8], &[1.0, 20.8856, 110.458, 860.449]);
+    let g = series(&pade_ss(0.006943, pade).unwrap(), &g).unwrap();
+    let pi = tf(&[kp, ki], &[1.0, 0.0]);
+    let n = 1e4;
+    let pid = tf(&[kd + kp / n, kp + ki / n, ki], &[1.0 / n, 1.0, 0.0]);
+    let inner = feedback(&g, &pid, -1.0).unwrap();
+    let t_w = series(&pi, &inner).unwrap();
+    let l = series(&t_w, &tf(&[kr], &[1.0, 0.0])).unwrap();
+    let s = feedback(&StateSpace::gain(DMatrix::from_element(1, 1, 1.0)).unwrap(), &l, -1.0).unwrap();
+    let ws = tf(&[1.0 / 1.7783, 9.0], &[1.0, 9.0 * 1e-3]);
+    series(&s, &ws).unwrap().without_delay()
+}
+
+/// Issue 22: a feedback-connected W_S·S (the reference plant behind a Padé delay, random PID and
+/// attitude gains) in coordinates of condition up to 1e5. Double-precision evaluations of
+/// these realisations are off by percent (iterative refinement does not converge), and the
+/// norm was up to 5.5 % low (case 11: 1.5174 against 1.6063), as AB13DD is on such files; 19
+/// of the 120 missed 1e-9. The peak is now searched in double-double where refinement fails.
+#[test]
+fn regression_ill_conditioned_feedback_realisations_against_double_double() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let (mut worst, mut extended) = ((0.0f64, String::new()), 0);
+    for case in 0..120 {
+        let pade = rng.random_range(2..=9);
+        let f = |lo: f64, hi: f64, r: &mut rand_chacha::ChaCha8Rng| lo * (hi / lo).powf(r.random_range(0.0..1.0));
+        let gains = [f(0.05, 0.5, &mut rng), f(0.05, 2.0, &mut rng), f(1e-4, 0.01, &mut rng), f(3.0, 25.0, &mut rng)];
+        let kappa = rng.random_range(0.0..5.0);
+        let naive = naive_ws(pade, gains);
+        let t = ill_transform(naive.order(), kappa, &mut rng);
+        let sys = naive.similarity(&t).unwrap();
+        let r = norm(&sys);
+        if !r.stability.is_stable() {
+            continue;
+        }
+        extended += r.extended_precision as usize;
+        let (want, w) = dd::hinf_siso(&sys, 1e-6, 1e6, 60, &[r.peak_rad_s.unwrap_or(0.0)]);
+        let err = (r.value - want).abs() / want;
+        assert!(err <= 1e-9, "case {case} (κ 1e{kappa:.2}, Padé {pade}, {gains:?}): {} vs {want} at {w}", r.value);
+        if err > worst.0 {
+            worst = (err, format!("case {case}"));
+        }
+    }
+    assert!(extended > 0, "no case needed double-double: the test no longer tests it");
+    eprintln!("worst {:.2e} ({}); {extended} of 120 searched in double-double", worst.0, worst.1);
+}

@@ -53,6 +53,7 @@ const MAX_RESTARTS: usize = 4;
 
 mod certificate;
 mod crossings;
+mod extended;
 mod lower_bound;
 
 /// Options of [`hinf_norm`].
@@ -133,6 +134,10 @@ pub struct HinfNorm {
     pub u: Vec<C64>,
     /// Top right singular vector `v` of `G(jω*)`; empty when the norm is infinite.
     pub v: Vec<C64>,
+    /// The realisation was too ill-conditioned for double precision (iterative refinement did
+    /// not converge) and the peak was searched with every evaluation in double-double
+    /// (`extended.rs`); [`upper`](Self::upper) is then `+∞`: no Hamiltonian test certified it.
+    pub extended_precision: bool,
 }
 
 /// Evaluates `σ_max(G(jω))` on the Hessenberg form, counting evaluations.
@@ -185,6 +190,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
             poles: Vec::new(),
             u,
             v,
+            extended_precision: false,
         });
     }
     let fr = FreqResponse::new(sys);
@@ -222,6 +228,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
                 poles,
                 u: Vec::new(),
                 v: Vec::new(),
+                extended_precision: false,
             });
         }
     }
@@ -242,6 +249,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
             poles,
             u: Vec::new(),
             v: Vec::new(),
+            extended_precision: false,
         });
     };
 
@@ -331,25 +339,36 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
             }
         }
     }
-    // Report a value computed to machine precision at the peak (plain evaluations lose
-    // accuracy next to lightly damped poles), and prefer ω = 0 for a maximum that is flat there.
-    let mut peak = if best.0.is_infinite() { None } else { Some(best.0) };
-    let mut g = match peak {
-        Some(w) => ev.fr.eval_rational_refined(C64::new(0.0, w)),
-        None => d.map(|x| C64::new(x, 0.0)),
+    // Double precision's limit: where refinement does not converge at the peak or at ω = 0,
+    // the evaluations above were off and the search may have followed them; the peak is
+    // searched again with every evaluation in double-double. The refined values at both points
+    // are the ones reported otherwise (plain evaluations lose accuracy next to lightly damped
+    // poles).
+    let at_peak = (best.0.is_finite() && best.0 > 0.0).then(|| ev.fr.eval_rational_checked(C64::new(0.0, best.0)));
+    let (g_zero, zero_ok) = ev.fr.eval_rational_checked(C64::new(0.0, 0.0));
+    ev.evaluations += 1 + at_peak.is_some() as usize;
+    let extended_precision = !(zero_ok && at_peak.as_ref().is_none_or(|p| p.1));
+    let (mut g, g_zero) = if extended_precision {
+        let (w, v) = extended::search(&mut ev, &poles, best.0);
+        best = if v > sigma_inf { (w, v) } else { (f64::INFINITY, sigma_inf) };
+        upper = f64::INFINITY;
+        ev.evaluations += 2;
+        let g = if best.0.is_finite() { ev.fr.eval_rational_dd(C64::new(0.0, best.0)) } else { g_zero.clone() };
+        (g, ev.fr.eval_rational_dd(C64::new(0.0, 0.0)))
+    } else {
+        (at_peak.map_or_else(|| g_zero.clone(), |p| p.0), g_zero)
     };
-    if peak.is_some() {
+    // Prefer ω = 0 for a maximum that is flat there.
+    let mut peak = if best.0.is_infinite() { None } else { Some(best.0) };
+    if peak.is_none() {
+        g = d.map(|x| C64::new(x, 0.0));
+    } else {
         best.1 = crate::lti::sigma_max(&g);
-        ev.evaluations += 1;
-        if v_zero >= best.1 * (1.0 - 1e-6) {
-            let g0 = ev.fr.eval_rational_refined(C64::new(0.0, 0.0));
-            let v0 = crate::lti::sigma_max(&g0);
-            ev.evaluations += 1;
-            if v0 >= best.1 * (1.0 - 1e-13) {
-                peak = Some(0.0);
-                best.1 = best.1.max(v0);
-                g = g0;
-            }
+        let v0 = crate::lti::sigma_max(&g_zero);
+        if (v_zero >= best.1 * (1.0 - 1e-6) || extended_precision) && v0 >= best.1 * (1.0 - 1e-13) {
+            peak = Some(0.0);
+            best.1 = best.1.max(v0);
+            g = g_zero;
         }
         if sigma_inf >= best.1 {
             peak = None;
@@ -368,6 +387,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
         poles,
         u,
         v,
+        extended_precision,
     })
 }
 

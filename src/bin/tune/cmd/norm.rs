@@ -21,6 +21,9 @@ struct Row {
     evaluations: usize,
     /// The offending pole `[re, im]` when the model is not stable.
     unstable_pole: Option<[f64; 2]>,
+    /// The realisation was too ill-conditioned for double precision: the peak was searched in
+    /// double-double.
+    extended_precision: bool,
 }
 
 /// Computes the norm of each file and prints the table.
@@ -85,6 +88,14 @@ pub fn run(c: Config) -> Result<Exit> {
                         r.peak_rad_s = Some(w);
                     }
                 }
+                if r.extended_precision {
+                    eprintln!(
+                        "note: {}: this realisation is too ill-conditioned for double precision (iterative refinement \
+                         of G(jω) does not converge): the peak was searched with every evaluation in double-double; \
+                         a better-conditioned realisation (balanced, or modal) is faster",
+                        path.display()
+                    );
+                }
                 let pole = match r.stability {
                     Stability::Stable => None,
                     Stability::Unstable { pole } | Stability::ImaginaryAxisPole { pole } => Some([pole.re, pole.im]),
@@ -97,6 +108,7 @@ pub fn run(c: Config) -> Result<Exit> {
                     iterations: r.iterations,
                     evaluations: r.evaluations,
                     unstable_pole: pole,
+                    extended_precision: r.extended_precision,
                 });
             }
             Err(e) => {
