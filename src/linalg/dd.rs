@@ -14,10 +14,30 @@
 //! complex numbers nor a linear solve; the kernel is the 150 lines below. The test suite's
 //! reference (`tests/it/common/dd.rs`) is a separate implementation.
 
-use super::dot2::{two_prod, two_sum};
+use super::dot2::two_sum;
 use super::C64;
 use nalgebra::DMatrix;
 use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// `a·b = p + e` exactly, by Dekker's splitting: inline arithmetic, where `f64::mul_add`
+/// is a call into the runtime's `fma` on a build without the FMA target feature (it was most of
+/// the time of a double-double solve). The splitting overflows beyond about 1e300; there the
+/// fused multiply-add is used.
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+    let p = a * b;
+    if a.abs() > 1e290 || b.abs() > 1e290 {
+        return (p, a.mul_add(b, -p));
+    }
+    let split = |x: f64| {
+        let t = SPLIT * x;
+        let hi = t - (t - x);
+        (hi, x - hi)
+    };
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
 
 /// `hi + lo` with `|lo| ≤ ulp(hi)/2`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -206,6 +226,14 @@ pub fn transfer(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dekker_s_product_is_exact() {
+        for &(a, b) in &[(0.1, 0.3), (1.0 + 2f64.powi(-30), 1.0 - 2f64.powi(-31)), (-3.7e100, 2.2e-90), (1e295, 3.0)] {
+            let (p, e) = two_prod(a, b);
+            assert_eq!((p, e), (a * b, a.mul_add(b, -(a * b))), "{a} × {b}");
+        }
+    }
 
     #[test]
     fn arithmetic_carries_the_low_part() {

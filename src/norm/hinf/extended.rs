@@ -10,16 +10,15 @@
 //! ([`crate::linalg::dd`]): ω = 0, every pole's natural and damped frequency, the previous
 //! peak and a log grid of [`PER_DECADE`] points per decade from a decade below the slowest
 //! pole to a decade above the fastest; the three largest local maxima are then refined by
-//! golden-section search in `ln ω` to 1e-10 relative. A sharp peak sits at a lightly damped
+//! Brent's search in `ln ω`, to 1e-8 of the bracket between their neighbours. A sharp peak sits at a lightly damped
 //! pole's frequency, which is on the list; a broad one is on the grid.
 
 use super::Evaluator;
 use crate::linalg::C64;
+use crate::norm::refine_peak_tol;
 
 /// Points per decade of the double-double grid.
-const PER_DECADE: f64 = 10.0;
-/// Relative bracket at which a golden-section refinement stops.
-const BRACKET: f64 = 1e-10;
+const PER_DECADE: f64 = 5.0;
 
 fn sigma(ev: &mut Evaluator, w: f64) -> f64 {
     ev.evaluations += 1;
@@ -68,45 +67,17 @@ pub(super) fn search(ev: &mut Evaluator, poles: &[C64], previous: f64) -> (f64, 
         if !vals[i].is_finite() {
             return (pts[i], vals[i]);
         }
-        let a = if i > 0 { pts[i - 1] } else { 0.0 };
-        let Some(&b) = pts.get(i + 1) else { continue };
-        let (w, v) = golden(ev, a, b);
+        if pts[i] == 0.0 {
+            continue;
+        }
+        // Bracketed by the neighbours; Brent's search in ln ω to 1e-8 of that.
+        let lo = if i > 0 && pts[i - 1] > 0.0 { pts[i - 1] } else { pts[i] / 2.0 };
+        let hi = pts.get(i + 1).copied().unwrap_or(2.0 * pts[i]);
+        let width = 0.5 * (hi / lo).ln();
+        let (w, v, _) = refine_peak_tol(|w| sigma(ev, w), pts[i], width, 1e-8);
         if v > best.1 {
             best = (w, v);
         }
     }
     best
-}
-
-/// Golden-section search for the maximum on `[a, b]`: in `ln ω`, or in ω when `a = 0`.
-fn golden(ev: &mut Evaluator, a: f64, b: f64) -> (f64, f64) {
-    let log = a > 0.0;
-    type Map = fn(f64) -> f64;
-    let (to, from): (Map, Map) = if log { (f64::ln, f64::exp) } else { (|x| x, |x| x) };
-    let (mut lo, mut hi) = (to(a), to(b));
-    let phi = (5f64.sqrt() - 1.0) / 2.0;
-    let mut x1 = hi - phi * (hi - lo);
-    let mut x2 = lo + phi * (hi - lo);
-    let mut f1 = sigma(ev, from(x1));
-    let mut f2 = sigma(ev, from(x2));
-    for _ in 0..200 {
-        let width = if log { hi - lo } else { (hi - lo) / b };
-        if width <= BRACKET {
-            break;
-        }
-        if f1 > f2 {
-            (hi, x2, f2) = (x2, x1, f1);
-            x1 = hi - phi * (hi - lo);
-            f1 = sigma(ev, from(x1));
-        } else {
-            (lo, x1, f1) = (x1, x2, f2);
-            x2 = lo + phi * (hi - lo);
-            f2 = sigma(ev, from(x2));
-        }
-    }
-    if f1 > f2 {
-        (from(x1), f1)
-    } else {
-        (from(x2), f2)
-    }
 }
