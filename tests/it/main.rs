@@ -14,6 +14,7 @@ mod cli_sweep;
 mod cli_trust;
 mod cli_tune;
 mod cli_up_front;
+mod dataflash;
 mod hinf_hard;
 mod hinf_props;
 mod hinf_reference;

@@ -94,8 +94,9 @@ impl Flight {
         (u, y, r)
     }
 
-    /// Flies it: `(u, y, r, d)` with `d` the torque injection as an identification mode logs it
-    /// (zero without [`Flight::torque_sweep`]), at u's stamps.
+    /// Flies it: `(u, y, r, d)` with `d` the injection as an identification mode logs it, at u's
+    /// stamps: the torque injection with [`Flight::torque_sweep`], otherwise the sweep added to
+    /// the rate setpoint (rad/s).
     pub fn fly_with_injection(&self) -> (Series, Series, Series, Series) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let h = 1.0 / self.rate_hz;
@@ -164,7 +165,7 @@ impl Flight {
             u_log.t.push(stamp);
             u_log.v.push(u);
             d_log.t.push(stamp);
-            d_log.v.push(injected);
+            d_log.v.push(if self.torque_sweep.is_some() { injected } else { sweep_now });
             y_log.t.push(stamp);
             y_log.v.push(wf);
             // Coloured disturbance torque at the plant input.

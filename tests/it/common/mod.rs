@@ -1,6 +1,7 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod dataflash_writer;
 pub mod dd;
 pub mod flight;
 pub mod ulog_writer;

@@ -31,7 +31,8 @@ impl From<ExcitationArg> for attune::ident::Excitation {
 
 #[derive(Args, Debug)]
 pub struct IdentifyArgs {
-    /// The flight log: a PX4 ULog (.ulg) or a CSV with a header (time_s,u,y[,r] by default).
+    /// The flight log: a PX4 ULog (.ulg), an ArduPilot DataFlash log (.bin) or a CSV with a header
+    /// (time_s,u,y[,r] by default).
     #[arg(value_name = "LOG")]
     pub log: PathBuf,
     /// The axis to identify.
@@ -124,7 +125,18 @@ pub struct Config<'a> {
     pub a: &'a IdentifyArgs,
     pub axis: attune::spec::Axis,
     pub opts: IdentifyOptions,
-    pub is_ulog: bool,
+    pub kind: LogKind,
+}
+
+/// What kind of log the file is, from its first bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogKind {
+    /// PX4 ULog (`ULog` magic).
+    Ulog,
+    /// ArduPilot DataFlash (`0xA3 0x95 0x80`: an FMT message).
+    DataFlash,
+    /// Anything else is read as CSV.
+    Csv,
 }
 
 /// Validates the arguments of `tune identify` (the log is only opened to read its magic bytes).
@@ -152,12 +164,26 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
         let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
         head[n..].fill(0);
     }
-    let is_ulog = &head == b"ULog";
-    if !is_ulog && a.log.extension().is_some_and(|e| e == "ulg") {
+    let kind = if &head == b"ULog" {
+        LogKind::Ulog
+    } else if head[..3] == [0xA3, 0x95, 0x80] {
+        LogKind::DataFlash
+    } else {
+        LogKind::Csv
+    };
+    if kind != LogKind::Ulog && a.log.extension().is_some_and(|e| e == "ulg") {
         return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", a.log.display())));
     }
-    if is_ulog && a.columns.is_some() {
-        return Err(bad_input("--columns applies to CSV logs; a ULog's topics are fixed"));
+    if kind != LogKind::DataFlash && a.log.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
+        return Err(bad_input(format!(
+            "{}: not a DataFlash log (it does not start with an FMT message, 0xA3 0x95 0x80)",
+            a.log.display()
+        )));
+    }
+    if kind != LogKind::Csv && a.columns.is_some() {
+        return Err(bad_input(
+            "--columns applies to CSV logs; a ULog's topics and a DataFlash log's messages are fixed",
+        ));
     }
     let maps_d = a.columns.as_deref().is_some_and(|c| c.split(',').any(|i| i.trim().starts_with("d=")));
     if maps_d && a.excitation != crate::cli::ExcitationArg::Auto {
@@ -166,7 +192,7 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
         ));
     }
     let opts = IdentifyOptions { band, order, delay, excitation: a.excitation.into(), ..IdentifyOptions::default() };
-    Ok(Config { a, axis: a.axis.into(), opts, is_ulog })
+    Ok(Config { a, axis: a.axis.into(), opts, kind })
 }
 
 impl IdentifyArgs {

@@ -2,12 +2,13 @@
 //!
 //! `run` only: the configuration is `crate::cli::identify`.
 
+use crate::cli::identify::LogKind;
 use crate::cli::identify::*;
 use crate::cli::{Format, IdentifyArgs};
 use crate::exit::{bad, bad_input, Exit};
 use crate::fmt::num;
 use crate::logs::csv::read_csv;
-use crate::logs::{read_ulog, Source};
+use crate::logs::{read_dataflash, read_ulog, Source};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::ident::{identify, uniform, Identification};
@@ -17,10 +18,13 @@ use std::time::Instant;
 
 /// Reads the log, identifies the axis, writes the model, the FRD and the figures.
 pub fn run(c: Config) -> Result<Exit> {
-    let Config { a, axis, opts, is_ulog } = c;
+    let Config { a, axis, opts, kind } = c;
     let t0 = Instant::now();
-    let (u, y, r, mut src) =
-        if is_ulog { read_ulog(&a.log, axis.index())? } else { read_csv(&a.log, a.columns.as_deref())? };
+    let (u, y, r, mut src) = match kind {
+        LogKind::Ulog => read_ulog(&a.log, axis.index())?,
+        LogKind::DataFlash => read_dataflash(&a.log, axis.index())?,
+        LogKind::Csv => read_csv(&a.log, a.columns.as_deref())?,
+    };
     let truncated = src.truncated.clone();
     // A logged injection is the instrument: it is the sweep itself.
     let mut opts = opts;
@@ -91,7 +95,7 @@ pub fn run(c: Config) -> Result<Exit> {
             num(rep.span.1, 5)
         ));
     }
-    if !is_ulog && sig.dt >= 0.2 {
+    if kind == LogKind::Csv && sig.dt >= 0.2 {
         warnings.push(format!(
             "the time column steps by {} (a {} Hz log): is it in milliseconds? it must be seconds",
             num(sig.dt, 4),

@@ -1,7 +1,8 @@
-//! A flight log of either kind (PX4 ULog, or CSV with `--columns`) into one axis's input,
-//! output and reference, with what was read and what looks wrong.
+//! A flight log of any kind (PX4 ULog, ArduPilot DataFlash, or CSV with `--columns`) into one
+//! axis's input, output and reference, with what was read and what looks wrong.
 
 pub mod csv;
+pub mod dataflash;
 pub mod ulog;
 
 use crate::exit::bad_input;
@@ -74,6 +75,33 @@ pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Ser
             landed: l.landed,
             injection: None,
             normalization: Some("px4"),
+            truncated,
+        },
+    ))
+}
+
+pub fn read_dataflash(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
+    let l = dataflash::read(path, axis).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let mut warnings = l.warnings;
+    let mut truncated = None;
+    if l.truncated {
+        let w = "the log does not end cleanly (its last message is cut short): its valid part is used".to_string();
+        truncated = Some(w.clone());
+        warnings.push(w);
+    }
+    Ok((
+        l.u,
+        l.y,
+        Some(l.r),
+        Source {
+            signals: l.sources,
+            // RATE's output is the filtered gyro the controller uses, and both are logged at the
+            // same tick of the loop: the hold and the filter are in the response.
+            includes: vec!["sampling", "gyro_filter"],
+            warnings,
+            landed: Vec::new(),
+            injection: l.injection,
+            normalization: Some("ardupilot"),
             truncated,
         },
     ))
