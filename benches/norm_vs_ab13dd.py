@@ -23,7 +23,7 @@ process (`equil='N'`, `tol=1e-10`), best of three. The ratio is AB13DD's time ov
 Truth: for each model, |G(jω)| is evaluated with mpmath at 30 digits (an LU solve of
 (jωI − A) x = B on the file's own matrices), at the peak frequencies both tools report and at
 ω = 0 and the three largest local maxima of a 2000-point double-precision grid; the two largest
-of those are refined by golden section in mpmath. The largest value is the truth. Both tools' relative errors against it are printed, with the worst.
+of those are refined by golden section in mpmath over ±2 %. The largest value is the truth. Both tools' relative errors against it are printed, with the worst.
 """
 import argparse, json, math, os, subprocess, sys, tempfile, time
 
@@ -99,12 +99,13 @@ def truth(a, b, c, d, candidates):
             best = (v, w0)
         if w0 == 0.0:
             continue
-        # Golden section on ±0.1 % around the candidate, to a relative width of 1e-12.
-        lo, hi = mp.mpf(w0) * (1 - 1e-3), mp.mpf(w0) * (1 + 1e-3)
+        # Golden section on ±2 % around the candidate (the grid's points are 0.9 % apart, and a
+        # tool's reported peak can be off by as much), to a relative width of 1e-11.
+        lo, hi = mp.mpf(w0) * (1 - 2e-2), mp.mpf(w0) * (1 + 2e-2)
         phi = (mp.sqrt(5) - 1) / 2
         x1, x2 = hi - phi * (hi - lo), lo + phi * (hi - lo)
         f1, f2 = g(x1), g(x2)
-        for _ in range(45):
+        for _ in range(52):
             if f1 > f2:
                 hi, x2, f2 = x2, x1, f1
                 x1 = hi - phi * (hi - lo)

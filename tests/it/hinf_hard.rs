@@ -327,3 +327,14 @@ fn regression_ill_conditioned_feedback_realisations_against_double_double() {
     assert!(extended > 0, "no case needed double-double: the test no longer tests it");
     eprintln!("worst {:.2e} ({}); {extended} of 120 searched in double-double", worst.0, worst.1);
 }
+
+#[test]
+fn regression_a_broad_peak_located_from_inaccurate_evaluations() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ill_conditioned_broad_peak.toml"))
+            .unwrap();
+    let sys = Model::parse(&text).unwrap().lti().unwrap().to_ss();
+    let r = norm(&sys);
+    let (want, w) = dd::hinf_siso(&sys, 1e-4, 1e4, 200, &[r.peak_rad_s.unwrap_or(0.0)]);
+    assert!((r.value - want).abs() <= 1e-9 * want, "{} vs {want} at {w} (reported at {:?})", r.value, r.peak_rad_s);
+}

@@ -344,7 +344,24 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     // searched again with every evaluation in double-double. The refined values at both points
     // are the ones reported otherwise (plain evaluations lose accuracy next to lightly damped
     // poles).
-    let at_peak = (best.0.is_finite() && best.0 > 0.0).then(|| ev.fr.eval_rational_checked(C64::new(0.0, best.0)));
+    let mut at_peak = (best.0.is_finite() && best.0 > 0.0).then(|| ev.fr.eval_rational_checked(C64::new(0.0, best.0)));
+    // Where the plain value at the peak is off the refined one, the plain search located the
+    // peak from inaccurate values (an ill-conditioned realisation, cond(A) = 3e11, put it 0.3 %
+    // off in ω and 5e-7 low): it is located again with refined evaluations.
+    if let Some((g, true)) = &at_peak {
+        let vr = crate::lti::sigma_max(g);
+        if (vr - best.1).abs() > 10.0 * opts.rel_tol * vr {
+            let mut refined = |w: f64| {
+                ev.evaluations += 1;
+                crate::lti::sigma_max(&ev.fr.eval_rational_refined(C64::new(0.0, w)))
+            };
+            let (w2, v2, _) = refine_peak_tol(&mut refined, best.0, 0.1, 1e-6);
+            if v2 > vr && w2.is_finite() && w2 > 0.0 {
+                best = (w2, v2);
+                at_peak = Some(ev.fr.eval_rational_checked(C64::new(0.0, w2)));
+            }
+        }
+    }
     let (g_zero, zero_ok) = ev.fr.eval_rational_checked(C64::new(0.0, 0.0));
     ev.evaluations += 1 + at_peak.is_some() as usize;
     let extended_precision = !(zero_ok && at_peak.as_ref().is_none_or(|p| p.1));
