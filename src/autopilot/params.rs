@@ -20,6 +20,8 @@ pub enum ParamFormat {
     Qgc,
     /// `NAME,VALUE` / `NAME VALUE` / `NAME=VALUE` lines.
     NameValue,
+    /// The parameters a flight log recorded (a ULog's, a DataFlash log's `PARM`).
+    Log,
 }
 
 /// A parsed parameter file.
@@ -36,6 +38,23 @@ pub struct ParamFile {
 }
 
 impl ParamFile {
+    /// The parameters a flight log recorded, each as `(name, values in the order logged)`: the
+    /// last value is used, and a parameter that changed during the log is warned about.
+    pub fn from_log(logged: Vec<(String, Vec<f64>)>) -> ParamFile {
+        let mut values = BTreeMap::new();
+        let mut warnings = Vec::new();
+        for (name, v) in logged {
+            let Some(&last) = v.last() else { continue };
+            // Changed between the start of the log and its end (a value logged again unchanged,
+            // as PX4 does for some, is no change).
+            if v[0] != last {
+                warnings.push(format!("{name} changed during the log ({} -> {last}): the last value is used", v[0]));
+            }
+            values.insert(name, last);
+        }
+        ParamFile { values, format: ParamFormat::Log, warnings, ids: None }
+    }
+
     /// Parses a file's text; errors name the line.
     pub fn parse(text: &str) -> Result<ParamFile> {
         let mut values = BTreeMap::new();

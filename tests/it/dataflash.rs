@@ -257,3 +257,46 @@ print(json.dumps(rows))
     assert!(code == Some(0) || code == Some(3), "{v}");
     assert_eq!(v["method"], "injection", "{v}");
 }
+
+#[test]
+fn params_accepts_a_flight_log_and_says_what_it_read() {
+    // `--params LOG`: the vehicle's parameters as the flight recorded them (issue 23), from a
+    // DataFlash log's PARM messages and from a ULog's parameter section.
+    let dir = tempfile::tempdir().unwrap();
+    let mut f = copter();
+    f.duration = 6.0;
+    f.chirp.3 = 2.0;
+    let bin = write(dir.path(), "f.bin", &sid_log(&f, 8, 1.0));
+    let ulg = write(
+        dir.path(),
+        "f.ulg",
+        &common::ulog_writer::write(&[], &[("IMU_GYRO_CUTOFF", 55.0), ("IMU_GYRO_RATEMAX", 1000.0)], 0),
+    );
+    for (log, autopilot, expect) in [
+        (&bin, "ardupilot@4.5", "INS_GYRO_FILTER: 2-pole low-pass at 80 Hz"),
+        (&ulg, "px4@1.15", "IMU_GYRO_CUTOFF: 2nd-order Butterworth at 55 Hz"),
+    ] {
+        let out = common::tune()
+            .args(["--autopilot", autopilot, "--params"])
+            .arg(log)
+            .args(["--arch", "cascade", "--req", "hbw", "data/pitch.toml"])
+            .output()
+            .unwrap();
+        let (so, se) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(se.contains("parameters read from the flight log"), "{se}");
+        assert!(so.contains(expect), "{autopilot}: {so}");
+        assert!(so.contains("release default used"), "{so}");
+    }
+    // A log with no parameters is bad input.
+    let mut w = common::dataflash_writer::Writer::default();
+    common::dataflash_writer::header(&mut w);
+    let empty = write(dir.path(), "e.bin", &w.buf);
+    let out = common::tune()
+        .args(["--autopilot", "ardupilot", "--params"])
+        .arg(&empty)
+        .args(["--arch", "cascade", "--req", "hbw", "data/pitch.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("records no parameters"));
+}

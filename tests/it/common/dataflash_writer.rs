@@ -87,7 +87,12 @@ pub fn sid_log(f: &Flight, sid_axis: u8, log_bitmask: f32) -> Vec<u8> {
     let (u, y, r, d) = f.fly_with_injection();
     let mut w = Writer::default();
     header(&mut w);
-    for (k, v) in [("SID_AXIS", sid_axis as f32), ("LOG_BITMASK", log_bitmask), ("SCHED_LOOP_RATE", f.rate_hz as f32)] {
+    for (k, v) in [
+        ("SID_AXIS", sid_axis as f32),
+        ("LOG_BITMASK", log_bitmask),
+        ("SCHED_LOOP_RATE", f.rate_hz as f32),
+        ("INS_GYRO_FILTER", f.gyro_hz as f32),
+    ] {
         w.msg(PARM, &[F::Q(0), F::N(k), F::Fl(v)]);
     }
     let (amp, f0, f1, len) = f.chirp;

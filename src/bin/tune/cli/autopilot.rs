@@ -19,14 +19,39 @@ pub struct Config {
     pub sysid: Option<u32>,
 }
 
+/// A `--params` file: a parameter file, or a flight log (ULog, DataFlash) whose recorded
+/// parameters are the vehicle's at the time of the flight.
+fn read_param_source(p: &std::path::Path) -> Result<ParamFile> {
+    let bytes = std::fs::read(p).with_context(|| bad(format!("{}: cannot read", p.display())))?;
+    let logged = if bytes.starts_with(b"ULog") {
+        Some(crate::logs::ulog::read_params(p).map_err(bad_input)?)
+    } else if bytes.starts_with(&[0xA3, 0x95, 0x80]) {
+        let log = crate::logs::dataflash::parse(&bytes).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+        Some(log.params_logged())
+    } else {
+        None
+    };
+    match logged {
+        Some(l) if l.is_empty() => Err(bad_input(format!("{}: the log records no parameters", p.display()))),
+        Some(l) => {
+            let f = ParamFile::from_log(l);
+            eprintln!("note: {}: {} parameters read from the flight log", p.display(), f.values.len());
+            Ok(f)
+        }
+        None => {
+            let text = read_text(p)?;
+            ParamFile::parse(&text).with_context(|| bad(p.display()))
+        }
+    }
+}
+
 /// Validates `--autopilot`, reads `--params`, parses `--set` (before any work).
 pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
     let Some(name) = &lp.autopilot else { return Ok(None) };
     let spec = ProfileSpec::parse(name).with_context(|| bad("--autopilot"))?;
     let params = match &lp.params {
         Some(p) => {
-            let text = read_text(p)?;
-            let f = ParamFile::parse(&text).with_context(|| bad(p.display()))?;
+            let f = read_param_source(p)?;
             for w in &f.warnings {
                 eprintln!("warning: {}: {w}", p.display());
             }

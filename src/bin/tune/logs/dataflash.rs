@@ -218,6 +218,26 @@ impl DfLog {
                 .collect(),
         )
     }
+    /// The parameters (`PARM`), each with its values in the order logged.
+    pub fn params_logged(&self) -> Vec<(String, Vec<f64>)> {
+        let mut out: Vec<(String, Vec<f64>)> = Vec::new();
+        if let Some((labels, rows)) = self.messages.get("PARM") {
+            let (Some(n), Some(v)) =
+                (labels.iter().position(|l| l == "Name"), labels.iter().position(|l| l == "Value"))
+            else {
+                return out;
+            };
+            for r in rows {
+                if let (Value::Text(k), Value::Num(x)) = (&r[n], &r[v]) {
+                    match out.iter_mut().find(|(m, _)| m == k) {
+                        Some((_, vals)) => vals.push(*x),
+                        None => out.push((k.clone(), vec![*x])),
+                    }
+                }
+            }
+        }
+        out
+    }
     /// The parameters (`PARM`), the last value of each.
     pub fn params(&self) -> HashMap<String, f64> {
         let mut out = HashMap::new();

@@ -52,6 +52,44 @@ struct Fields {
     published: Option<px4_ulog::stream_parser::model::FieldParser<u64>>,
 }
 
+/// The parameters of a ULog, each with its values in the order logged (the initial value,
+/// then any change in flight).
+pub fn read_params(path: &Path) -> Result<Vec<(String, Vec<f64>)>, String> {
+    let p = path.to_str().ok_or_else(|| format!("{}: the path is not UTF-8", path.display()))?;
+    let mut order: Vec<String> = Vec::new();
+    let mut values: HashMap<String, Vec<f64>> = HashMap::new();
+    let previous_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        read_file_with_simple_callback(p, &mut |m: &Message| {
+            if let Message::ParameterMessage(pm) = m {
+                let (n, v) = match pm {
+                    px4_ulog::stream_parser::model::ParameterMessage::Float(n, v, _) => (n.to_string(), *v as f64),
+                    px4_ulog::stream_parser::model::ParameterMessage::Int32(n, v, _) => (n.to_string(), *v as f64),
+                };
+                if !values.contains_key(&n) {
+                    order.push(n.clone());
+                }
+                values.entry(n).or_default().push(v);
+            }
+            SimpleCallbackResult::KeepReading
+        })
+    }));
+    std::panic::set_hook(previous_hook);
+    match parsed {
+        Err(_) => return Err(format!("{}: not a readable ULog file: corrupt or truncated data", path.display())),
+        Ok(Err(e)) => return Err(format!("{}: not a readable ULog file: {}", path.display(), short(&format!("{e}")))),
+        Ok(Ok(_)) => {}
+    }
+    Ok(order
+        .into_iter()
+        .map(|n| {
+            let v = values.remove(&n).unwrap_or_default();
+            (n, v)
+        })
+        .collect())
+}
+
 /// Reads `path` for axis `axis` (0, 1, 2); an error names what is missing.
 pub fn read(path: &Path, axis: usize) -> Result<LogSignals, String> {
     let rate_field = ["roll", "pitch", "yaw"][axis].to_string();
