@@ -135,20 +135,7 @@ fn regression_sharp_peak_is_polished_to_full_precision() {
 /// W_S·S of the paper's cascade on `pitch.toml`, built naively: every block a companion
 /// realisation, S = 1/(1 + L) by feedback, the delay by Padé-8 in series. cond(A) ~ 1e15.
 fn naive_weighted_sensitivity(pade: usize) -> StateSpace {
-    let tf = |n: &[f64], d: &[f64]| TransferFunction::new(n.to_vec(), d.to_vec()).unwrap().to_ss();
-    let g = tf(&[9216.69, 23244.8], &[1.0, 20.8856, 110.458, 860.449]);
-    let g = series(&pade_ss(0.006943, pade).unwrap(), &g).unwrap();
-    let (kp, ki, kd, kr) = (0.231709, 0.460669, 0.00496353, 14.3894);
-    // Rate loop: T_ω = G·PI/(1 + G·PID), then L = K̃_R T_ω / s.
-    let pi = tf(&[kp, ki], &[1.0, 0.0]);
-    let n = 1e4; // the D term's filter, far above crossover
-    let pid = tf(&[kd + kp / n, kp + ki / n, ki], &[1.0 / n, 1.0, 0.0]);
-    let inner = feedback(&g, &pid, -1.0).unwrap();
-    let t_w = series(&pi, &inner).unwrap();
-    let l = series(&t_w, &tf(&[kr], &[1.0, 0.0])).unwrap();
-    let s = feedback(&StateSpace::gain(DMatrix::from_element(1, 1, 1.0)).unwrap(), &l, -1.0).unwrap();
-    let ws = tf(&[1.0 / 1.7783, 9.0], &[1.0, 9.0 * 1e-3]);
-    series(&s, &ws).unwrap().without_delay()
+    naive_ws(pade, [0.231709, 0.460669, 0.00496353, 14.3894])
 }
 
 /// The same W_S·S by polynomial algebra — one transfer function, no cancellation — realised in

@@ -240,20 +240,7 @@ impl DfLog {
     }
     /// The parameters (`PARM`), the last value of each.
     pub fn params(&self) -> HashMap<String, f64> {
-        let mut out = HashMap::new();
-        if let Some((labels, rows)) = self.messages.get("PARM") {
-            let (Some(n), Some(v)) =
-                (labels.iter().position(|l| l == "Name"), labels.iter().position(|l| l == "Value"))
-            else {
-                return out;
-            };
-            for r in rows {
-                if let (Value::Text(k), Value::Num(x)) = (&r[n], &r[v]) {
-                    out.insert(k.clone(), *x);
-                }
-            }
-        }
-        out
+        self.params_logged().into_iter().filter_map(|(k, v)| v.last().map(|x| (k, *x))).collect()
     }
 }
 
