@@ -1,4 +1,6 @@
-//! H∞ norm timing at n = 4 … 64 (SISO) and 4×4 at n = 64.
+//! H∞ norm timing at n = 4 … 64 (SISO) and 4×4 at n = 64, and the parse-and-norm path of one
+//! `[ss]` file at n = 8 and 16 (`hinf_file`; the whole-process comparison with AB13DD over a
+//! 400-model corpus is `benches/norm_vs_ab13dd.py`).
 //!
 //! Reference point (issue 2): SLICOT AB13DD through slycot 0.7.1, in-process loop, on this
 //! machine: about 120–220 µs per norm at n = 8 and 350–850 µs at n = 16.
