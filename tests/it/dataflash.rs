@@ -4,20 +4,11 @@
 //! pymavlink's `DFReader` (installed by `.ci/run`).
 
 use crate::common;
-use attune::linalg::C64;
 use attune::lti::TransferFunction;
 use common::dataflash_writer::sid_log;
-use common::flight::Flight;
+use common::flight::{db, equivalent_delay, phase_err, Flight};
 use common::tune_json;
 use rand::{Rng, SeedableRng};
-
-fn db(x: C64) -> f64 {
-    20.0 * x.norm().log10()
-}
-
-fn phase_err(a: C64, b: C64) -> f64 {
-    (a / b).arg().to_degrees().abs()
-}
 
 /// The reference flight as an ArduCopter at 400 Hz: attitude and rate loops every tick, an
 /// 80 Hz gyro filter (`INS_GYRO_FILTER`; at 40 Hz the filter's phase, 33° at 100 rad/s, is not
@@ -109,13 +100,6 @@ fn system_id_sweeps_on_the_rate_and_the_mixer_axis_are_read_and_identified() {
         }
         assert!(worst_db < 1.0 && worst_deg < 5.0 && delay_err < 1e-3, "SID_AXIS {sid_axis}");
     }
-}
-
-/// The delay a rational fit of the logged response finds (as in `identify.rs`): the flight's
-/// delays and half a sample, plus the gyro filter's low-frequency phase lag `√2/ω_c`.
-fn equivalent_delay(f: &Flight) -> f64 {
-    let wc = 2.0 * std::f64::consts::PI * f.gyro_hz;
-    f.plant_delay + f.compute_delay + 0.5 / f.rate_hz + std::f64::consts::SQRT_2 / wc
 }
 
 #[test]

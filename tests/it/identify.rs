@@ -10,16 +10,8 @@ use attune::loops::AxisPlant;
 use attune::lti::TransferFunction;
 use attune::spec::Requirement;
 use attune::tuning::{analyze, tune, Problem, TuneOptions};
-use common::flight::Flight;
+use common::flight::{assert_within_bounds, db, equivalent_delay, phase_err, Flight};
 use common::tune_json;
-
-fn db(x: C64) -> f64 {
-    20.0 * x.norm().log10()
-}
-
-fn phase_err(a: C64, b: C64) -> f64 {
-    ((a / b).arg()).to_degrees().abs()
-}
 
 /// The two plants: the reference pitch model, and one with a lightly damped frame mode (it
 /// needs the output grid's 40 points per decade: at 20 the estimate near the mode was off by
@@ -81,16 +73,6 @@ fn the_identified_pitch_model_matches_the_flown_plant_in_the_band() {
     let tau = id.model.unwrap().model.delay();
     let want = equivalent_delay(&flights()[0].1);
     assert!((tau - want).abs() < 1e-3, "delay {tau} s, the logged response's {want} s");
-}
-
-/// The delay of the logged response: the plant's and the computation's, half a sample of hold,
-/// and the gyro filter's low-frequency group delay √2/ω_c (2.8 ms at 80 Hz), which a model
-/// without the filter's poles carries as delay.
-fn equivalent_delay(f: &Flight) -> f64 {
-    f.plant_delay
-        + f.compute_delay
-        + 0.5 / f.rate_hz
-        + std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * f.gyro_hz)
 }
 
 #[test]
@@ -529,15 +511,7 @@ fn a_torque_side_sweep_is_found_at_the_command_and_identified_by_the_direct_esti
     // disturbance it fights dominates u: this loop's band starts near its crossover, 20-40
     // rad/s, and below it the estimate is −1/C, which the band test leaves out.
     assert!(lo <= 40.0 && hi >= 100.0, "band {lo}-{hi}");
-    for w in attune::lti::log_grid(lo, 100.0, 100) {
-        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
-        assert!(
-            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
-            "ω {w}: {} dB, {}°",
-            db(a) - db(b),
-            phase_err(a, b)
-        );
-    }
+    assert_within_bounds(&m.model, &truth, lo, 100.0);
     assert!((m.model.delay() - equivalent_delay(&f)).abs() < 1e-3, "delay {}", m.model.delay());
     // The doublets after the sweep are excited and held out: the verdict is earned.
     assert!(id.holdout_s.is_some(), "{:?}", id.verdict);
@@ -750,14 +724,6 @@ fn a_torque_side_multisine_without_a_logged_injection_is_found_at_the_command() 
     let truth = f.logged_response();
     let (lo, hi) = id.band.unwrap();
     assert!(lo <= 40.0 && hi >= 100.0, "band {lo}-{hi}");
-    for w in attune::lti::log_grid(lo, 100.0, 100) {
-        let (a, b) = (m.model.freqresp(w), truth.freqresp(w));
-        assert!(
-            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
-            "ω {w}: {} dB, {}°",
-            db(a) - db(b),
-            phase_err(a, b)
-        );
-    }
+    assert_within_bounds(&m.model, &truth, lo, 100.0);
     assert!((m.model.delay() - equivalent_delay(&f)).abs() < 1e-3, "delay {}", m.model.delay());
 }

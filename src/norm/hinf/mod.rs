@@ -165,6 +165,11 @@ impl Evaluator {
             v
         }
     }
+    /// `σ_max` from a refined evaluation (compensated iterative refinement).
+    fn sigma_refined(&mut self, omega: f64) -> f64 {
+        self.evaluations += 1;
+        crate::lti::sigma_max(&self.fr.eval_rational_refined(C64::new(0.0, omega)))
+    }
     fn fr_is_siso(&self) -> bool {
         self.fr.b.ncols() == 1 && self.fr.c.nrows() == 1
     }
@@ -329,11 +334,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
         let w = best.0;
         let width = poles.iter().map(|p| (C64::new(0.0, w) - p).norm() / w).fold(f64::INFINITY, f64::min);
         if width < 0.05 {
-            let mut refined = |w: f64| {
-                ev.evaluations += 1;
-                crate::lti::sigma_max(&ev.fr.eval_rational_refined(C64::new(0.0, w)))
-            };
-            let (w2, v2, _) = refine_peak_tol(&mut refined, w, (0.1 * width).max(1e-13), 1e-4);
+            let (w2, v2, _) = refine_peak_tol(|w| ev.sigma_refined(w), w, (0.1 * width).max(1e-13), 1e-4);
             if v2 > best.1 {
                 best = (w2, v2);
             }
@@ -351,11 +352,7 @@ pub fn hinf_norm(sys: &StateSpace, opts: &HinfOptions) -> Result<HinfNorm> {
     if let Some((g, true)) = &at_peak {
         let vr = crate::lti::sigma_max(g);
         if (vr - best.1).abs() > 10.0 * opts.rel_tol * vr {
-            let mut refined = |w: f64| {
-                ev.evaluations += 1;
-                crate::lti::sigma_max(&ev.fr.eval_rational_refined(C64::new(0.0, w)))
-            };
-            let (w2, v2, _) = refine_peak_tol(&mut refined, best.0, 0.1, 1e-6);
+            let (w2, v2, _) = refine_peak_tol(|w| ev.sigma_refined(w), best.0, 0.1, 1e-6);
             if v2 > vr && w2.is_finite() && w2 > 0.0 {
                 best = (w2, v2);
                 at_peak = Some(ev.fr.eval_rational_checked(C64::new(0.0, w2)));

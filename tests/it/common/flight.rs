@@ -197,3 +197,36 @@ fn gauss(rng: &mut impl Rng) -> f64 {
     let (a, b): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random_range(0.0..1.0));
     (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
 }
+
+/// `|x|` in dB.
+pub fn db(x: attune::linalg::C64) -> f64 {
+    20.0 * x.norm().log10()
+}
+
+/// The phase difference of `a` from `b` (degrees, absolute).
+pub fn phase_err(a: attune::linalg::C64, b: attune::linalg::C64) -> f64 {
+    ((a / b).arg()).to_degrees().abs()
+}
+
+/// The delay of the logged response: the plant's and the computation's, half a sample of hold,
+/// and the gyro filter's low-frequency group delay √2/ω_c (2.8 ms at 80 Hz), which a model
+/// without the filter's poles carries as delay.
+pub fn equivalent_delay(f: &Flight) -> f64 {
+    f.plant_delay
+        + f.compute_delay
+        + 0.5 / f.rate_hz
+        + std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * f.gyro_hz)
+}
+
+/// Panics unless `model` is within 1 dB and 5° of `truth` over `lo`-`hi` rad/s (100 points).
+pub fn assert_within_bounds(model: &TransferFunction, truth: &TransferFunction, lo: f64, hi: f64) {
+    for w in attune::lti::log_grid(lo, hi, 100) {
+        let (a, b) = (model.freqresp(w), truth.freqresp(w));
+        assert!(
+            (db(a) - db(b)).abs() < 1.0 && phase_err(a, b) < 5.0,
+            "ω {w}: {} dB, {}°",
+            db(a) - db(b),
+            phase_err(a, b)
+        );
+    }
+}
