@@ -52,6 +52,7 @@ pub mod metrics;
 pub mod norm;
 pub mod plot;
 pub mod response;
+pub mod review;
 pub mod sim;
 pub mod spec;
 pub mod sweep;

@@ -211,8 +211,11 @@ impl Stepper {
         self.cont.a.nrows() + self.whole + 1 + self.n_ctrl()
     }
 
-    /// Step `k` (phase `k mod M`): returns the next state and `[θ + d, u]`.
-    fn step(&self, x: &[f64], dist: f64, phase: usize) -> (Vec<f64>, [f64; 2]) {
+    /// Step `k` (phase `k mod M`): returns the next state and `[θ + d, u, q_f]` (`q_f` the
+    /// filtered rate the controller read). With `rate_sp` the
+    /// attitude loop is open: the rate loop follows that setpoint, published every step (a
+    /// pilot's or a mission's rate command).
+    fn step(&self, x: &[f64], dist: f64, phase: usize, rate_sp: Option<f64>) -> (Vec<f64>, [f64; 3]) {
         let nc = self.cont.a.nrows();
         let nv = self.whole + 1;
         let (xc, rest) = x.split_at(nc);
@@ -225,12 +228,13 @@ impl Stepper {
         let measured = theta + dist;
         let [kp, ki, kd, kr] = self.gains;
         let h = self.h;
-        let attitude_step = phase == 0;
+        let attitude_step = phase == 0 || rate_sp.is_some();
+        let commanded = rate_sp.unwrap_or(-kr * measured);
         let mut next_ctrl = ctrl.to_vec();
         let u = match self.law {
             SampledLaw::Px4 { torque_cutoff_hz, .. } => {
                 // ctrl = [published rate setpoint, integrator, torque filter].
-                let published = if attitude_step { -kr * measured } else { ctrl[0] };
+                let published = if attitude_step { commanded } else { ctrl[0] };
                 let setpoint = if self.latency == 0 { published } else { ctrl[0] };
                 let error = setpoint - rate;
                 let torque = kp * error + ctrl[1] - kd * accel + self.ff * setpoint;
@@ -251,7 +255,7 @@ impl Stepper {
             }
             SampledLaw::ArduPilot { fltt_hz, flte_hz, fltd_hz } => {
                 // ctrl = [published target, _target, _error, _derivative, _integrator].
-                let published = if attitude_step { -kr * measured } else { ctrl[0] };
+                let published = if attitude_step { commanded } else { ctrl[0] };
                 let target = if self.latency == 0 { published } else { ctrl[0] };
                 let filtered_target = ctrl[1] + alpha(h, fltt_hz) * (target - ctrl[1]);
                 let error = ctrl[2] + alpha(h, flte_hz) * ((filtered_target - rate) - ctrl[2]);
@@ -273,7 +277,7 @@ impl Stepper {
         next.push(u);
         next.extend_from_slice(&v[..self.whole]);
         next.extend_from_slice(&next_ctrl);
-        (next, [measured, u])
+        (next, [measured, u, rate])
     }
 
     /// The lifted system over `M` steps, with the disturbance at the attitude sample (phase 0):
@@ -284,7 +288,7 @@ impl Stepper {
             let mut x = x0;
             let mut z = vec![0.0; 1 + m];
             for k in 0..m {
-                let (next, out) = self.step(&x, if k == 0 { dist } else { 0.0 }, k);
+                let (next, out) = self.step(&x, if k == 0 { dist } else { 0.0 }, k, None);
                 if k == 0 {
                     z[0] = out[0];
                 }
@@ -344,9 +348,9 @@ impl Sampling {
         }
     }
 
-    /// The loop's stability and weighted norms at the sampling instants, for `gains`
-    /// `[K_P, K_I, K_D, K̃_R]` in the plant's units, the worst over the latency range.
-    pub fn evaluate(&self, plant: &AxisPlant, gains: &[f64; 4], ws: &Weight, wr: &Weight) -> Result<SampledFigures> {
+    /// The loop's one-step map for `gains`, at the first latency of the range, and the delay
+    /// the hold sees.
+    fn stepper(&self, plant: &AxisPlant, gains: &[f64; 4]) -> Result<(Stepper, f64)> {
         self.validate()?;
         if plant.is_measured() {
             return Err(Error::InvalidArgument(
@@ -374,9 +378,7 @@ impl Sampling {
         let (e_late, gamma0) = zoh(&cont.a, &cont.b, (1.0 - frac) * h);
         let (_, g_early) = zoh(&cont.a, &cont.b, frac * h);
         let gamma1 = e_late * g_early;
-        let mut worst: Option<SampledFigures> = None;
-        // One stepper, its latency set per case.
-        let mut st = Stepper {
+        let st = Stepper {
             h,
             cont,
             phi,
@@ -389,6 +391,50 @@ impl Sampling {
             latency: self.latency.0,
             ff: self.rate_ff,
         };
+        Ok((st, tau))
+    }
+
+    /// The rate loop's response to a unit step of the rate setpoint, with the attitude loop
+    /// open: the filtered rate the controller reads at each of `steps` rate steps from the step
+    /// (`t = k h`), for `gains` `[K_P, K_I, K_D, ·]` in the plant's units. This is what a log's
+    /// setpoint → rate response is (the setpoint as published, the rate as the controller read
+    /// it), at the first latency of the range.
+    pub fn rate_step(&self, plant: &AxisPlant, gains: &[f64; 4], steps: usize) -> Result<Vec<f64>> {
+        let (st, _) = self.stepper(plant, gains)?;
+        // Stable exactly when the one-step map with the setpoint held has its spectral radius
+        // below 1 (a diverging response is finite for a long while), but for the modes at
+        // z = 1 that the rate does not see: the angle (open here) and, without I, the
+        // integrator held at 0.
+        let n = st.order();
+        let mut a = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let mut e = vec![0.0; n];
+            e[j] = 1.0;
+            a.set_column(j, &nalgebra::DVector::from_vec(st.step(&e, 0.0, 0, Some(0.0)).0));
+        }
+        let eig = crate::linalg::eigenvalues(&a).map_err(|e| Error::InvalidArgument(format!("sampled loop: {e}")))?;
+        let radius = eig.iter().filter(|z| (*z - 1.0).norm() > 1e-9).map(|z| z.norm()).fold(0.0, f64::max);
+        if !(radius < 1.0) {
+            return Err(Error::InvalidArgument(format!(
+                "the rate loop is unstable as sampled (spectral radius {}): it has no step response",
+                crate::fmt_short(radius, 6)
+            )));
+        }
+        let mut x = vec![0.0; n];
+        let mut out = Vec::with_capacity(steps);
+        for _ in 0..steps {
+            let (next, z) = st.step(&x, 0.0, 0, Some(1.0));
+            out.push(z[2]);
+            x = next;
+        }
+        Ok(out)
+    }
+
+    /// The loop's stability and weighted norms at the sampling instants, for `gains`
+    /// `[K_P, K_I, K_D, K̃_R]` in the plant's units, the worst over the latency range.
+    pub fn evaluate(&self, plant: &AxisPlant, gains: &[f64; 4], ws: &Weight, wr: &Weight) -> Result<SampledFigures> {
+        let (mut st, tau) = self.stepper(plant, gains)?;
+        let mut worst: Option<SampledFigures> = None;
         for latency in self.latency.0..=self.latency.1 {
             st.latency = latency;
             let f = figures(&st, ws, wr, tau)?;
@@ -601,5 +647,33 @@ mod tests {
         };
         let f = s.evaluate(&plant, &[2.0, 0.4, 0.005, 3.3], &ws, &wr).unwrap();
         assert!(!f.stable && f.js.is_infinite() && f.jr.is_infinite() && f.spectral_radius > 1.0);
+    }
+    #[test]
+    fn the_rate_step_of_a_proportional_loop_settles_where_the_continuous_loop_does() {
+        // G = 20/(s + 5), P only: the closed loop kp·20/(s + 5 + 20·kp), final value
+        // 20kp/(5 + 20kp), time constant 1/(5 + 20kp); at 4 kHz the hold's half sample is small.
+        let g = TransferFunction::new(vec![20.0], vec![1.0, 5.0]).unwrap();
+        let plant = AxisPlant::new(&g).unwrap();
+        let s = Sampling {
+            rate_hz: 4000.0,
+            attitude_every: 1,
+            latency: (0, 0),
+            compute_delay: 0.0,
+            hold_in_model: false,
+            sensor_filter: FilterChain::NONE,
+            rate_ff: 0.0,
+            law: SampledLaw::Px4 { deriv_filter: 1000.0, torque_cutoff_hz: None },
+        };
+        let kp = 0.75;
+        let y = s.rate_step(&plant, &[kp, 0.0, 0.0, 0.0], 8000).unwrap();
+        let (fin, tc) = (20.0 * kp / (5.0 + 20.0 * kp), 1.0 / (5.0 + 20.0 * kp));
+        assert_eq!(y[0], 0.0, "the rate read at the step is the one before it");
+        assert!((y[7999] - fin).abs() < 1e-9, "{} vs {fin}", y[7999]);
+        // At one time constant, 1 − e⁻¹ of the way, within the hold's half sample.
+        let k = (tc * 4000.0).round() as usize;
+        let expect = fin * (1.0 - (-(k as f64 / 4000.0 - 0.5 / 4000.0) / tc).exp());
+        assert!((y[k] - expect).abs() < 2e-3 * fin, "{} vs {expect}", y[k]);
+        // An unstable loop is an error, not a number.
+        assert!(s.rate_step(&plant, &[-1.0, 0.0, 0.0, 0.0], 4000).is_err());
     }
 }

@@ -1,0 +1,183 @@
+//! The review of a flight: did the vehicle fly as the model said it would?
+//!
+//! From any flight with stick or setpoint activity (no sweep), per axis:
+//! * [`step::measured_step`]: the closed-loop step response, setpoint → rate, by regularised
+//!   deconvolution, with its confidence;
+//! * [`compare`]: against the response the model predicts in the autopilot's loop as it samples
+//!   it (`crate::loops::sampled::Sampling::rate_step`), with the vehicle's gains and filters;
+//! * [`noise::NoiseReport`]: the rate's and the D term's spectra, their peaks, where a notch
+//!   would help and whether the D term's noise is high.
+//!
+//! The thresholds of the verdicts are constants here, each with its reason.
+
+pub mod noise;
+pub mod step;
+
+use crate::linalg::C64;
+use serde::Serialize;
+pub use step::{measured_step, Confidence, MeasuredStep, StepEstimate, StepFigures, StepOptions};
+
+/// The model predicts the flight when the two steps differ by at most this, root mean square
+/// over the response, in units of the step. The simulated flights of the tests measure their
+/// true step to 0.02–0.03; a gain 30 % off moves the step by 0.08 and more.
+pub const RMS_PREDICTS: f64 = 0.07;
+
+/// Whether the model predicts the flight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Prediction {
+    /// The steps agree within [`RMS_PREDICTS`].
+    Predicts,
+    /// They do not.
+    DoesNotPredict,
+    /// The measured step is too uncertain for a verdict.
+    Inconclusive,
+}
+
+impl Prediction {
+    /// `predicts`, `does not predict`, `inconclusive`.
+    pub fn text(self) -> &'static str {
+        match self {
+            Prediction::Predicts => "the model predicts the flight",
+            Prediction::DoesNotPredict => "the model does not predict the flight",
+            Prediction::Inconclusive => "inconclusive",
+        }
+    }
+}
+
+/// The measured step against the predicted one.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// The predicted step, at the measured step's times.
+    pub predicted: Vec<f64>,
+    pub figures: StepFigures,
+    /// Root mean square and largest difference, measured − predicted.
+    pub rms_error: f64,
+    pub max_error: f64,
+    pub verdict: Prediction,
+    /// The verdict's reason, in a sentence.
+    pub reason: String,
+}
+
+/// Compares `measured` with the prediction `predicted`, sampled every `dt` seconds from the
+/// step (linearly interpolated to the measured times; held at its last value beyond).
+pub fn compare(measured: &MeasuredStep, predicted: &[f64], dt: f64) -> Comparison {
+    let at = |t: f64| {
+        let x = t / dt;
+        let k = x.floor() as usize;
+        match (predicted.get(k), predicted.get(k + 1)) {
+            (Some(a), Some(b)) => a + (x - k as f64) * (b - a),
+            (Some(a), None) => *a,
+            _ => predicted.last().copied().unwrap_or(0.0),
+        }
+    };
+    let p: Vec<f64> = measured.t.iter().map(|&t| at(t)).collect();
+    let diff: Vec<f64> = measured.y.iter().zip(&p).map(|(a, b)| a - b).collect();
+    let rms = (diff.iter().map(|d| d * d).sum::<f64>() / diff.len().max(1) as f64).sqrt();
+    let max = diff.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let figures = StepFigures::of(&measured.t, &p);
+    let (verdict, reason) = if measured.confidence == Confidence::Poor {
+        (
+            Prediction::Inconclusive,
+            format!(
+                "the measured step is too uncertain: {}",
+                measured.confidence_reason.as_deref().unwrap_or("poor confidence")
+            ),
+        )
+    } else if rms <= RMS_PREDICTS {
+        (
+            Prediction::Predicts,
+            format!("the steps differ by {} rms (threshold {RMS_PREDICTS})", crate::fmt_short(rms, 2)),
+        )
+    } else {
+        let what = match (measured.figures.overshoot_pct - figures.overshoot_pct, measured.figures.final_value) {
+            (d, _) if d > 10.0 => {
+                "the vehicle overshoots more than predicted: its loop gain is higher, or its phase lower"
+            }
+            (d, _) if d < -10.0 => "the vehicle overshoots less than predicted",
+            _ if measured.figures.rise_s.zip(figures.rise_s).is_some_and(|(m, p)| m > 1.3 * p) => {
+                "the vehicle responds more slowly than predicted"
+            }
+            _ if measured.figures.rise_s.zip(figures.rise_s).is_some_and(|(m, p)| m < p / 1.3) => {
+                "the vehicle responds faster than predicted"
+            }
+            _ => "the shapes differ",
+        };
+        (
+            Prediction::DoesNotPredict,
+            format!(
+                "the steps differ by {} rms (threshold {RMS_PREDICTS}): {what}; check that the logged parameters are the \
+                 ones flown and that the model is this vehicle's",
+                crate::fmt_short(rms, 2)
+            ),
+        )
+    };
+    Comparison { predicted: p, figures, rms_error: rms, max_error: max, verdict, reason }
+}
+
+/// A configured notch, for the suggestions: centre and −3 dB width (Hz).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NotchBand {
+    pub center_hz: f64,
+    pub width_hz: f64,
+}
+
+/// What the noise analysis found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NoiseReport {
+    /// Peaks and figures are taken from here up (Hz): above the loop's bandwidth.
+    pub from_hz: f64,
+    /// The logged rate's spectrum ((rad/s)²/Hz).
+    pub gyro: noise::Spectrum,
+    pub gyro_peaks: Vec<noise::Peak>,
+    /// The rate's noise above `from_hz` (rad/s rms).
+    pub gyro_rms: f64,
+    /// The D term's spectrum in the normalised output, with the vehicle's D gain and filters.
+    pub dterm: Option<noise::Spectrum>,
+    /// Its rms above `from_hz`.
+    pub dterm_rms: Option<f64>,
+    /// Peaks that no configured notch covers.
+    pub notch_candidates: Vec<noise::Peak>,
+    pub warnings: Vec<String>,
+}
+
+/// The noise report of the logged rate `y` (sampled every `dt`), from `from_hz` up. `dterm` is
+/// the D path from the logged rate to the normalised output, `K_D D(s)`, when the gains are
+/// known; `notches` are the configured notches.
+pub fn noise_report(
+    y: &[f64],
+    dt: f64,
+    from_hz: f64,
+    dterm: Option<&dyn Fn(C64) -> C64>,
+    notches: &[NotchBand],
+) -> NoiseReport {
+    let gyro = noise::psd(y, dt, 0.5);
+    let gyro_peaks = noise::peaks(&gyro, from_hz, 3);
+    let gyro_rms = noise::rms_above(&gyro, from_hz);
+    let dterm_spec = dterm.map(|h| noise::through(&gyro, h));
+    let dterm_rms = dterm_spec.as_ref().map(|s| noise::rms_above(s, from_hz));
+    let notch_candidates: Vec<noise::Peak> = gyro_peaks
+        .iter()
+        .copied()
+        .filter(|p| !notches.iter().any(|n| (p.f_hz - n.center_hz).abs() <= 0.5 * n.width_hz.max(1.0)))
+        .collect();
+    let mut warnings = Vec::new();
+    for p in &notch_candidates {
+        warnings.push(format!(
+            "the rate has a peak at {} Hz, {} dB above the spectrum around it, that no notch covers: a notch there \
+             (or a harmonic notch following the motors) would help",
+            crate::fmt_short(p.f_hz, 4),
+            crate::fmt_short(p.above_floor_db, 3)
+        ));
+    }
+    if let Some(r) = dterm_rms.filter(|&r| r > noise::DTERM_RMS_WARN) {
+        warnings.push(format!(
+            "the D term puts {} rms of noise on the normalised output above {} Hz (warned above {}): lower the D gain \
+             or its filter's cutoff, or remove the noise at its source",
+            crate::fmt_short(r, 3),
+            crate::fmt_short(from_hz, 3),
+            noise::DTERM_RMS_WARN
+        ));
+    }
+    NoiseReport { from_hz, gyro, gyro_peaks, gyro_rms, dterm: dterm_spec, dterm_rms, notch_candidates, warnings }
+}
