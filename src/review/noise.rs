@@ -65,7 +65,7 @@ pub fn welch_psd_windows(x: &[f64], starts: impl Iterator<Item = usize>, n: usiz
     let psd = acc
         .iter()
         .enumerate()
-        .map(|(k, a)| a * scale * if k == 0 || (n % 2 == 0 && k == n / 2) { 1.0 } else { 2.0 })
+        .map(|(k, a)| a * scale * if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 })
         .collect();
     Spectrum { f_hz: (0..=n / 2).map(|k| k as f64 / (n as f64 * dt)).collect(), psd }
 }
