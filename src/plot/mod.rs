@@ -6,6 +6,7 @@
 
 pub mod frequency;
 pub mod ident;
+pub mod review;
 pub mod sweep;
 pub mod time;
 

@@ -19,8 +19,9 @@ pub use step::{measured_step, Confidence, MeasuredStep, StepEstimate, StepFigure
 
 /// The model predicts the flight when the two steps differ by at most this, root mean square
 /// over the response, in units of the step. The simulated flights of the tests measure their
-/// true step to 0.02–0.03; a gain 30 % off moves the step by 0.08 and more.
-pub const RMS_PREDICTS: f64 = 0.07;
+/// true step to within 0.02 rms; flown with 1.6 times the P and D the log records, the steps
+/// differ by about 0.09.
+pub const RMS_PREDICTS: f64 = 0.05;
 
 /// Whether the model predicts the flight.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -41,33 +41,81 @@ pub const DTERM_RMS_WARN: f64 = 0.05;
 
 /// Welch's average over windows of `n` samples starting at `starts`.
 pub fn welch_psd_windows(x: &[f64], starts: impl Iterator<Item = usize>, n: usize, dt: f64) -> Spectrum {
+    let (spec, _) = welch(x, None, starts, n, dt);
+    spec
+}
+
+/// The coherence `|Φ_xy|²/(Φ_xx Φ_yy)` of `x` and `y` over windows of `n` samples starting at
+/// `starts`, with `x`'s spectrum.
+pub fn coherence_windows(
+    x: &[f64],
+    y: &[f64],
+    starts: impl Iterator<Item = usize>,
+    n: usize,
+    dt: f64,
+) -> (Spectrum, Vec<f64>) {
+    let (spec, coh) = welch(x, Some(y), starts, n, dt);
+    (spec, coh.unwrap_or_default())
+}
+
+fn welch(
+    x: &[f64],
+    y: Option<&[f64]>,
+    starts: impl Iterator<Item = usize>,
+    n: usize,
+    dt: f64,
+) -> (Spectrum, Option<Vec<f64>>) {
     let mut planner = RealFftPlanner::<f64>::new();
     let fft = planner.plan_fft_forward(n);
     let hann: Vec<f64> = (0..n).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).cos()).collect();
     let u = hann.iter().map(|w| w * w).sum::<f64>();
-    let mut acc = vec![0.0; n / 2 + 1];
+    let bins = n / 2 + 1;
+    let (mut sxx, mut syy, mut sxy) = (vec![0.0; bins], vec![0.0; bins], vec![C64::new(0.0, 0.0); bins]);
     let mut buf = vec![0.0; n];
     let mut out = fft.make_output_vec();
+    let mut out_y = fft.make_output_vec();
     let mut count = 0usize;
-    for s in starts {
-        let Some(seg) = x.get(s..s + n) else { continue };
+    let mut spectrum = |seg: &[f64], out: &mut Vec<C64>| {
         let mean = seg.iter().sum::<f64>() / n as f64;
         for k in 0..n {
             buf[k] = (seg[k] - mean) * hann[k];
         }
-        fft.process(&mut buf, &mut out).expect("lengths from the plan");
-        for (a, z) in acc.iter_mut().zip(&out) {
+        fft.process(&mut buf, out).expect("lengths from the plan");
+    };
+    for s in starts {
+        let Some(seg) = x.get(s..s + n) else { continue };
+        spectrum(seg, &mut out);
+        for (a, z) in sxx.iter_mut().zip(&out) {
             *a += z.norm_sqr();
+        }
+        if let Some(seg_y) = y.and_then(|y| y.get(s..s + n)) {
+            spectrum(seg_y, &mut out_y);
+            for k in 0..bins {
+                syy[k] += out_y[k].norm_sqr();
+                sxy[k] += out[k].conj() * out_y[k];
+            }
         }
         count += 1;
     }
     let scale = if count > 0 { dt / (u * count as f64) } else { 0.0 };
-    let psd = acc
+    let psd = sxx
         .iter()
         .enumerate()
         .map(|(k, a)| a * scale * if k == 0 || (n.is_multiple_of(2) && k == n / 2) { 1.0 } else { 2.0 })
         .collect();
-    Spectrum { f_hz: (0..=n / 2).map(|k| k as f64 / (n as f64 * dt)).collect(), psd }
+    let coh = y.map(|_| {
+        (0..bins)
+            .map(|k| {
+                let d = sxx[k] * syy[k];
+                if d > 0.0 {
+                    sxy[k].norm_sqr() / d
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    });
+    (Spectrum { f_hz: (0..bins).map(|k| k as f64 / (n as f64 * dt)).collect(), psd }, coh)
 }
 
 /// The PSD of `x` by Welch's method, windows of `window_s` seconds with 50 % overlap.

@@ -15,9 +15,9 @@
 //! * **the spread:** the active windows are split into groups, and the step is solved again
 //!   with each group left out (the jackknife); its standard deviation, per time, is the
 //!   estimate's random error;
-//! * **the setpoint's spectrum:** `excited_hz`, the frequency at which the setpoint's power
-//!   falls 30 dB below its peak. A step response needs content up to about twice the loop's
-//!   bandwidth (`0.35/t_rise`).
+//! * **the setpoint's spectrum:** `excited_hz`, up to which the setpoint's coherence with the
+//!   rate stays above 0.5 (and its power within 50 dB of its peak). A step response needs
+//!   content up to about twice the loop's bandwidth (`0.35/t_rise`).
 //!
 //! Written here because no crate estimates step responses from flight data; the solve is
 //! nalgebra's Cholesky.
@@ -126,8 +126,11 @@ pub enum Confidence {
 pub const SPREAD_GOOD: f64 = 0.05;
 /// And of a usable one.
 pub const SPREAD_USABLE: f64 = 0.1;
-/// The setpoint's "excited" band ends where its power is this far below its peak.
-pub const EXCITED_DB: f64 = 30.0;
+/// The setpoint's "excited" band ends where its power is this far below its peak (dB)…
+pub const EXCITED_DB: f64 = 50.0;
+/// …or where its coherence with the rate falls below this: above it the rate is mostly what
+/// the setpoint did not cause (noise, disturbances).
+pub const EXCITED_COHERENCE: f64 = 0.5;
 
 /// A measured step response.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -145,7 +148,7 @@ pub struct MeasuredStep {
     pub windows: usize,
     /// The setpoint's standard deviation over the used windows (rad/s).
     pub activity: f64,
-    /// Where the setpoint's power falls [`EXCITED_DB`] below its peak (Hz).
+    /// The top of the band the setpoint excites (Hz): coherence ≥ [`EXCITED_COHERENCE`].
     pub excited_hz: f64,
     pub figures: StepFigures,
     pub confidence: Confidence,
@@ -267,7 +270,9 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
             a[(i, i)] += lambda;
         }
         let chol = a.cholesky().ok_or_else(|| {
-            Error::InvalidArgument("the setpoint's autocorrelation is not positive definite (a constant setpoint?)".into())
+            Error::InvalidArgument(
+                "the setpoint's autocorrelation is not positive definite (a constant setpoint?)".into(),
+            )
         })?;
         let h = chol.solve(pv);
         let mut s = 0.0;
@@ -293,7 +298,7 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
     let spread_rms = (spread.iter().map(|v| v * v).sum::<f64>() / m as f64).sqrt();
     let t: Vec<f64> = (0..m).map(|k| k as f64 * dt).collect();
     let figures = StepFigures::of(&t, &step);
-    let excited_hz = excited_band(r, &active, nw, dt);
+    let excited_hz = excited_band(r, y, &active, nw, dt);
     let bw = figures.bandwidth_hz();
     let (confidence, reason) = match bw {
         None => (Confidence::Poor, Some("the estimate does not rise to 90 % of its final value".to_string())),
@@ -336,20 +341,22 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
     }))
 }
 
-/// Where the setpoint's power over the active windows falls [`EXCITED_DB`] below its peak (Hz).
-fn excited_band(r: &[f64], active: &[usize], nw: usize, dt: f64) -> f64 {
-    let spec = super::noise::welch_psd_windows(r, active.iter().map(|&w| w * nw), nw, dt);
+/// The top of the band the setpoint excites, over the active windows (Hz): the highest
+/// frequency below which the coherence of setpoint and rate stays at least
+/// [`EXCITED_COHERENCE`] and the setpoint's power within [`EXCITED_DB`] of its peak (both
+/// smoothed over a third of an octave: single bins of a stick's spectrum dip).
+fn excited_band(r: &[f64], y: &[f64], active: &[usize], nw: usize, dt: f64) -> f64 {
+    let (spec, coh) = super::noise::coherence_windows(r, y, active.iter().map(|&w| w * nw), nw, dt);
     let top = spec.psd.iter().skip(1).copied().fold(0.0, f64::max);
     let floor = top * 10f64.powf(-EXCITED_DB / 10.0);
-    // The highest frequency below which the power stays above the floor, smoothed over a
-    // third of an octave (single bins of a stick input's spectrum dip).
-    let smooth = super::noise::smoothed(&spec, 1.0 / 3.0);
+    let power = super::noise::smoothed(&spec, 1.0 / 3.0);
+    let coh = super::noise::smoothed(&super::noise::Spectrum { f_hz: spec.f_hz.clone(), psd: coh }, 1.0 / 3.0);
     let mut edge = spec.f_hz.get(1).copied().unwrap_or(0.0);
-    for (f, p) in spec.f_hz.iter().zip(&smooth).skip(1) {
-        if *p < floor {
+    for k in 1..spec.f_hz.len() {
+        if power[k] < floor || coh[k] < EXCITED_COHERENCE {
             break;
         }
-        edge = *f;
+        edge = spec.f_hz[k];
     }
     edge
 }

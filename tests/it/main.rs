@@ -22,6 +22,7 @@ mod identify;
 mod layering;
 mod paper_regression;
 mod readme;
+mod review;
 mod sampled_loop;
 mod sim;
 mod ss_plants;

@@ -40,6 +40,7 @@ fn run() -> anyhow::Result<Exit> {
         Some(cli::Command::Simulate(a)) => cmd::simulate::run(cli::simulate::config(a)?),
         Some(cli::Command::Sweep(a)) => cmd::sweep::run(cli::sweep::config(a)?),
         Some(cli::Command::Identify(a)) => cmd::identify::run(cli::identify::config(a)?),
+        Some(cli::Command::Review(a)) => cmd::review::run(cli::review::config(a)?),
         None if cli.tune.robust => cmd::robust::run(cli::robust::config(&cli.tune)?),
         None => cmd::tune::run(cli::tune::config(&cli.tune)?),
     }?;
@@ -54,6 +55,7 @@ tune: structured H-infinity tuning of multirotor attitude controllers
   tune --arch cascade --req hbw MODEL.toml    tune one axis, e.g. data/pitch.toml
   tune analyze --gains FILE --req hbw MODEL   check given gains
   tune identify LOG.ulg --axis pitch -o M     a model from a flight log
+  tune review LOG.ulg --axis pitch --model M  the flight against the model
   tune simulate | sweep | norm ...            see tune --help and tune help <command>
 
 example: tune --arch cascade --req hbw data/pitch.toml -o gains.toml

@@ -110,11 +110,58 @@ pub fn sid_log(f: &Flight, sid_axis: u8, log_bitmask: f32) -> Vec<u8> {
             F::Fl(0.0),
         ],
     );
+    rate_rows(&mut w, &u, &y, &r, |w, t_us, k| {
+        // The waveform itself: normalised for a mixer sweep, deg/s for a rate sweep.
+        let targ = if sid_axis >= 10 { d.v[k] } else { d.v[k] * (180.0 / std::f64::consts::PI) };
+        w.msg(
+            SIDD,
+            &[
+                F::Q(t_us),
+                F::Fl(u.t[k] as f32),
+                F::Fl(targ as f32),
+                F::Fl(0.0),
+                F::Fl(0.0),
+                F::Fl(0.0),
+                F::Fl(0.0),
+                F::Fl(0.0),
+                F::Fl(0.0),
+                F::Fl(0.0),
+            ],
+        );
+    });
+    w.buf
+}
+
+/// An ordinary flight of pitch as ArduCopter logs it: `PARM` (`params` and the loop's rate and
+/// gyro filter) and a RATE row every loop, no System ID messages.
+pub fn flight_log(f: &Flight, params: &[(&str, f32)]) -> Vec<u8> {
+    let (u, y, r) = f.fly();
+    let mut w = Writer::default();
+    header(&mut w);
+    let mut all =
+        vec![("LOG_BITMASK", 176127.0), ("SCHED_LOOP_RATE", f.rate_hz as f32), ("INS_GYRO_FILTER", f.gyro_hz as f32)];
+    all.extend_from_slice(params);
+    for (k, v) in all {
+        w.msg(PARM, &[F::Q(0), F::N(k), F::Fl(v)]);
+    }
+    rate_rows(&mut w, &u, &y, &r, |_, _, _| {});
+    w.buf
+}
+
+/// A RATE row per sample of `u` (pitch: the rate target as the attitude loop publishes it,
+/// held between its updates), then `after(w, time_us, k)`.
+fn rate_rows(
+    w: &mut Writer,
+    u: &attune::ident::Series,
+    y: &attune::ident::Series,
+    r: &attune::ident::Series,
+    mut after: impl FnMut(&mut Writer, u64, usize),
+) {
     let deg = 180.0 / std::f64::consts::PI;
-    // The rate target as the attitude loop publishes it, held between its updates.
     let mut j = 0;
     for k in 0..u.t.len() {
-        while j + 1 < r.t.len() && r.t[j + 1] <= u.t[k] {
+        // The target published in this tick (its stamp a few µs after the gyro's) is this row's.
+        while j + 1 < r.t.len() && r.t[j + 1] <= u.t[k] + 1e-4 {
             j += 1;
         }
         let t_us = ((u.t[k] + 1.0) * 1e6).round() as u64;
@@ -138,23 +185,6 @@ pub fn sid_log(f: &Flight, sid_axis: u8, log_bitmask: f32) -> Vec<u8> {
                 F::Fl(0.0),
             ],
         );
-        // The waveform itself: normalised for a mixer sweep, deg/s for a rate sweep.
-        let targ = if sid_axis >= 10 { d.v[k] } else { d.v[k] * deg };
-        w.msg(
-            SIDD,
-            &[
-                F::Q(t_us),
-                F::Fl(u.t[k] as f32),
-                F::Fl(targ as f32),
-                F::Fl(0.0),
-                F::Fl(0.0),
-                F::Fl(0.0),
-                F::Fl(0.0),
-                F::Fl(0.0),
-                F::Fl(0.0),
-                F::Fl(0.0),
-            ],
-        );
+        after(w, t_us, k);
     }
-    w.buf
 }

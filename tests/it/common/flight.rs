@@ -47,7 +47,29 @@ pub struct Flight {
     /// amplitude, every line `k/period` Hz between the chirp's start and end frequencies, for
     /// the chirp's length.
     pub multisine: Option<f64>,
+    /// `Some(a)`: no chirp and no attitude loop, but a pilot's stick in rate (acro) mode: the
+    /// rate setpoint jumps to a random level within ±`a` rad/s every 0.15–0.8 s, through the
+    /// hand's 15 Hz first-order lag, updated at the attitude loop's rate.
+    pub sticks: Option<f64>,
+    /// The rate controller.
+    pub law: Law,
+    /// `Some((a, f))`: a vibration of `a` rad/s at `f` Hz in the gyro (a frame or propeller
+    /// mode), before the gyro filter.
+    pub vibration: Option<(f64, f64)>,
     pub seed: u64,
+}
+
+/// The rate controller a [`Flight`] runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law {
+    /// PX4's: D on the measured, filtered rate, through the D-term alpha filter (`dterm_hz`);
+    /// the integrator updated after the output.
+    Px4,
+    /// ArduPilot's `AC_PID`: the target of the loop before (the rate controller runs before the
+    /// attitude update) through `FLTT`, the error through `FLTE`, D on the filtered error's
+    /// backward difference through `FLTD` (`dterm_hz`), the integrator updated before the
+    /// output.
+    ArduPilot { fltt_hz: f64, flte_hz: f64 },
 }
 
 impl Flight {
@@ -71,6 +93,9 @@ impl Flight {
             jitter: 20e-6,
             torque_sweep: None,
             multisine: None,
+            sticks: None,
+            law: Law::Px4,
+            vibration: None,
             seed: 1,
         }
     }
@@ -98,6 +123,18 @@ impl Flight {
     /// stamps: the torque injection with [`Flight::torque_sweep`], otherwise the sweep added to
     /// the rate setpoint (rad/s).
     pub fn fly_with_injection(&self) -> (Series, Series, Series, Series) {
+        self.run(false)
+    }
+
+    /// The rate loop's true response to a unit step of the rate setpoint (attitude loop open,
+    /// no noise, no disturbance): the filtered rate the controller reads, `steps` samples from
+    /// the step.
+    pub fn true_rate_step(&self, steps: usize) -> Vec<f64> {
+        let f = Flight { duration: steps as f64 / self.rate_hz, ..self.clone() };
+        f.run(true).1.v
+    }
+
+    fn run(&self, unit_step: bool) -> (Series, Series, Series, Series) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let h = 1.0 / self.rate_hz;
         let mut plant = AxisDynamics::new(&self.plant, self.plant_delay + self.compute_delay, h).unwrap();
@@ -112,6 +149,12 @@ impl Flight {
         let [kp, ki, kd, kr] = self.gains;
         let (mut theta, mut integ, mut dfilt, mut prev_wf, mut dist, mut r_att) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut sweep_now = 0.0;
+        let (mut stick, mut stick_level, mut stick_next) = (0.0, 0.0, 0.0);
+        let stick_alpha = 1.0 - (-2.0 * std::f64::consts::PI * 15.0 * h * self.att_every as f64).exp();
+        // ArduPilot's filter states: target, error, derivative.
+        let (mut ap_target, mut ap_error, mut ap_deriv, mut ap_published) = (0.0, 0.0, 0.0, 0.0);
+        let ap_alpha = |hz: f64| if hz > 0.0 { h / (h + 1.0 / (2.0 * std::f64::consts::PI * hz)) } else { 1.0 };
+        let (noise, jitter) = if unit_step { (0.0, 0.0) } else { (self.gyro_noise, self.jitter) };
         let n = (self.duration * self.rate_hz) as usize;
         let (mut u_log, mut y_log, mut r_log) = (Series::default(), Series::default(), Series::default());
         let mut d_log = Series::default();
@@ -120,7 +163,9 @@ impl Flight {
             let t = k as f64 * h;
             let w_true = plant.rate();
             // Gyro sample, filtered (Direct Form II).
-            let g = w_true + self.gyro_noise * gauss(&mut rng);
+            let g = w_true
+                + noise * gauss(&mut rng)
+                + self.vibration.map_or(0.0, |(a, f)| a * (2.0 * std::f64::consts::PI * f * t).sin());
             let w0 = g - a1 * w1 - a2 * w2;
             let wf = b0 * (w0 + 2.0 * w1 + w2);
             (w2, w1) = (w1, w0);
@@ -151,17 +196,45 @@ impl Flight {
                 if self.torque_sweep.is_none() {
                     r_att += sweep;
                 }
-                r_log.t.push(t + 30e-6 + self.jitter * rng.random_range(-1.0..1.0));
+                if let Some(a) = self.sticks {
+                    if t >= stick_next {
+                        stick_level = a * rng.random_range(-1.0..1.0);
+                        stick_next = t + rng.random_range(0.15..0.8);
+                    }
+                    stick += stick_alpha * (stick_level - stick);
+                    (r_att, sweep_now) = (stick, 0.0);
+                }
+                if unit_step {
+                    (r_att, sweep_now) = (1.0, 0.0);
+                }
+                r_log.t.push(t + 30e-6 + jitter * rng.random_range(-1.0..1.0));
                 r_log.v.push(r_att);
             }
-            // Rate PID, D on the measured, filtered rate.
-            let e = r_att - wf;
-            dfilt += alpha * ((wf - prev_wf) / h - dfilt);
-            prev_wf = wf;
             let injected = self.torque_sweep.map_or(0.0, |a| a * sweep_now / self.chirp.0.max(1e-300));
-            let u = kp * e + integ - kd * dfilt + injected;
-            integ += ki * e * h;
-            let stamp = t + self.jitter * rng.random_range(-1.0..1.0);
+            let u = match self.law {
+                Law::Px4 => {
+                    // Rate PID, D on the measured, filtered rate.
+                    let e = r_att - wf;
+                    dfilt += alpha * ((wf - prev_wf) / h - dfilt);
+                    prev_wf = wf;
+                    let u = kp * e + integ - kd * dfilt + injected;
+                    integ += ki * e * h;
+                    u
+                }
+                Law::ArduPilot { fltt_hz, flte_hz } => {
+                    // The rate controller runs before the attitude update: it uses the target
+                    // of the loop before.
+                    let used = ap_published;
+                    ap_published = r_att;
+                    ap_target += ap_alpha(fltt_hz) * (used - ap_target);
+                    let e = ap_error + ap_alpha(flte_hz) * ((ap_target - wf) - ap_error);
+                    ap_deriv += ap_alpha(self.dterm_hz) * ((e - ap_error) / h - ap_deriv);
+                    ap_error = e;
+                    integ += e * ki * h;
+                    kp * e + integ + kd * ap_deriv + injected
+                }
+            };
+            let stamp = t + jitter * rng.random_range(-1.0..1.0);
             u_log.t.push(stamp);
             u_log.v.push(u);
             d_log.t.push(stamp);
@@ -169,7 +242,8 @@ impl Flight {
             y_log.t.push(stamp);
             y_log.v.push(wf);
             // Coloured disturbance torque at the plant input.
-            dist = ad * dist + (1.0 - ad * ad).sqrt() * self.disturbance.0 * gauss(&mut rng);
+            dist =
+                if unit_step { 0.0 } else { ad * dist + (1.0 - ad * ad).sqrt() * self.disturbance.0 * gauss(&mut rng) };
             plant.step(u + dist);
             theta += w_true * h;
         }

@@ -93,6 +93,17 @@ pub fn px4_log(
     y: &attune::ident::Series,
     r: &attune::ident::Series,
 ) -> Vec<u8> {
+    px4_log_with_params(axis, u, y, r, &[])
+}
+
+/// [`px4_log`] with further parameters (the vehicle's gains and filters).
+pub fn px4_log_with_params(
+    axis: usize,
+    u: &attune::ident::Series,
+    y: &attune::ident::Series,
+    r: &attune::ident::Series,
+    params: &[(&str, f32)],
+) -> Vec<u8> {
     let us = |t: f64| (t * 1e6).round().max(0.0);
     let vec3 = |v: f64| {
         let mut x = [0.0; 3];
@@ -139,5 +150,7 @@ pub fn px4_log(
             samples: rates,
         },
     ];
-    write(&topics, &[("SDLOG_PROFILE", 25.0), ("IMU_GYRO_RATEMAX", 1000.0)], 0)
+    let mut all = vec![("SDLOG_PROFILE", 25.0), ("IMU_GYRO_RATEMAX", 1000.0)];
+    all.extend_from_slice(params);
+    write(&topics, &all, 0)
 }

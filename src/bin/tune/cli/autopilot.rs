@@ -21,7 +21,7 @@ pub struct Config {
 
 /// A `--params` file: a parameter file, or a flight log (ULog, DataFlash) whose recorded
 /// parameters are the vehicle's at the time of the flight.
-fn read_param_source(p: &std::path::Path) -> Result<ParamFile> {
+pub fn read_param_source(p: &std::path::Path) -> Result<ParamFile> {
     let bytes = std::fs::read(p).with_context(|| bad(format!("{}: cannot read", p.display())))?;
     let logged = if bytes.starts_with(b"ULog") {
         Some(crate::logs::ulog::read_params(p).map_err(bad_input)?)
@@ -59,8 +59,15 @@ pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
         }
         None => None,
     };
+    let sets = parse_sets(&lp.set)?;
+    Ok(Some(Config { spec, params, sets, sysid: lp.sysid }))
+}
+
+/// Parses `--set NAME=VALUE` items (repeatable or comma-separated; one name given twice with
+/// two values is an error).
+pub fn parse_sets(set: &[String]) -> Result<Vec<(String, f64)>> {
     let mut sets = Vec::new();
-    for item in lp.set.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
+    for item in set.iter().flat_map(|s| s.split(',')).map(str::trim).filter(|s| !s.is_empty()) {
         let (n, v) = item
             .split_once('=')
             .ok_or_else(|| bad_input(format!("--set `{item}`: expected NAME=VALUE, e.g. --set IMU_DGYRO_CUTOFF=20")))?;
@@ -74,7 +81,59 @@ pub fn config(lp: &AutopilotArgs) -> Result<Option<Config>> {
         }
         sets.push((n, v));
     }
-    Ok(Some(Config { spec, params, sets, sysid: lp.sysid }))
+    Ok(sets)
+}
+
+/// The profile of `spec` for `axis` with the vehicle's parameters and the `--set` overrides;
+/// the parameters the file lacks (release defaults used) come second. `what` names the model
+/// (or log) in the errors; with `multi_axis`, a `--set` of another axis is that axis's.
+pub fn vehicle_profile(
+    spec: ProfileSpec,
+    params: Option<&(PathBuf, ParamFile)>,
+    sets: &[(String, f64)],
+    axis: Axis,
+    what: &Path,
+    multi_axis: bool,
+) -> Result<(Profile, Vec<String>)> {
+    let model_path = what;
+    let mut profile = Profile::new(spec, axis);
+    let mut missing = match params {
+        Some((path, f)) => {
+            let missing = profile.apply(f);
+            let wanted = profile.settings().iter().filter(|s| attune::autopilot::is_autopilot_name(&s.name)).count();
+            if missing.len() == wanted {
+                return Err(bad_input(format!(
+                    "{}: none of the {} {} profile's parameters is in it: is it another autopilot's file?",
+                    path.display(),
+                    spec.autopilot.display(),
+                    axis.name()
+                )));
+            }
+            missing
+        }
+        None => Vec::new(),
+    };
+    for (n, v) in sets {
+        // A setting of another axis (MC_ROLLRATE_MAX while this is pitch) is that axis's.
+        let owner = Axis::ALL.into_iter().find(|&a| Profile::new(spec, a).settings().iter().any(|s| &s.name == n));
+        let here = profile.settings().iter().any(|s| &s.name == n);
+        if !here {
+            if let Some(a) = owner {
+                if multi_axis {
+                    continue;
+                }
+                return Err(bad_input(format!(
+                    "--set {n}: a setting of the {} axis; {} is the {} axis",
+                    a.name(),
+                    model_path.display(),
+                    axis.name()
+                )));
+            }
+        }
+        profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", e.reason())))?;
+        missing.retain(|m| m != n);
+    }
+    Ok((profile, missing))
 }
 
 /// A profile applied to one axis of one model.
@@ -147,45 +206,8 @@ impl Config {
             _ => {}
         }
 
-        let mut profile = Profile::new(self.spec, axis);
-        let mut missing = match &self.params {
-            Some((path, f)) => {
-                let missing = profile.apply(f);
-                let wanted =
-                    profile.settings().iter().filter(|s| attune::autopilot::is_autopilot_name(&s.name)).count();
-                if missing.len() == wanted {
-                    return Err(bad_input(format!(
-                        "{}: none of the {} {} profile's parameters is in it: is it another autopilot's file?",
-                        path.display(),
-                        self.spec.autopilot.display(),
-                        axis.name()
-                    )));
-                }
-                missing
-            }
-            None => Vec::new(),
-        };
-        for (n, v) in &self.sets {
-            // A setting of another axis (MC_ROLLRATE_MAX while this is pitch) is that axis's.
-            let owner =
-                Axis::ALL.into_iter().find(|&a| Profile::new(self.spec, a).settings().iter().any(|s| &s.name == n));
-            let here = profile.settings().iter().any(|s| &s.name == n);
-            if !here {
-                if let Some(a) = owner {
-                    if multi_axis {
-                        continue;
-                    }
-                    return Err(bad_input(format!(
-                        "--set {n}: a setting of the {} axis; {} is the {} axis",
-                        a.name(),
-                        model_path.display(),
-                        axis.name()
-                    )));
-                }
-            }
-            profile.set(n, *v).map_err(|e| bad_input(format!("--set: {}", e.reason())))?;
-            missing.retain(|m| m != n);
-        }
+        let (profile, missing) =
+            vehicle_profile(self.spec, self.params.as_ref(), &self.sets, axis, model_path, multi_axis)?;
         let lm = profile.loop_model(included).map_err(|e| bad_input(format!("--autopilot: {}", e.reason())))?;
         let normalization_mismatch = mismatch.filter(|_| conversion.is_none()).map(|n| {
             let factor = match n {

@@ -3,8 +3,7 @@
 //! The arguments, and their validation into a [`Config`] (files read, outputs checked) before any work.
 
 use super::{AxisArg, Format};
-use crate::exit::{bad, bad_input};
-use anyhow::Context as _;
+use crate::exit::bad_input;
 use anyhow::Result;
 use attune::ident::{DelaySpec, IdentifyOptions, Order};
 use clap::Args;
@@ -157,29 +156,7 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
             return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
         }
     }
-    let mut head = [0u8; 4];
-    {
-        use std::io::Read;
-        let mut f = std::fs::File::open(&a.log).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
-        let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", a.log.display())))?;
-        head[n..].fill(0);
-    }
-    let kind = if &head == b"ULog" {
-        LogKind::Ulog
-    } else if head[..3] == [0xA3, 0x95, 0x80] {
-        LogKind::DataFlash
-    } else {
-        LogKind::Csv
-    };
-    if kind != LogKind::Ulog && a.log.extension().is_some_and(|e| e == "ulg") {
-        return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", a.log.display())));
-    }
-    if kind != LogKind::DataFlash && a.log.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
-        return Err(bad_input(format!(
-            "{}: not a DataFlash log (it does not start with an FMT message, 0xA3 0x95 0x80)",
-            a.log.display()
-        )));
-    }
+    let kind = crate::cli::review::log_kind(&a.log)?;
     if kind != LogKind::Csv && a.columns.is_some() {
         return Err(bad_input(
             "--columns applies to CSV logs; a ULog's topics and a DataFlash log's messages are fixed",

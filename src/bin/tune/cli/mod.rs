@@ -7,6 +7,7 @@ pub mod identify;
 pub mod models;
 pub mod norm;
 pub mod outputs;
+pub mod review;
 pub mod robust;
 pub mod setup;
 pub mod simulate;
@@ -148,6 +149,22 @@ pub enum Command {
     /// file); 3 the data cannot support a model (too little excitation or coherence, a sample
     /// rate too low for the band, too short a segment): the message says what to fly or log.
     Identify(Box<IdentifyArgs>),
+    /// Review a flight: the measured step response against the model's prediction, and the noise.
+    ///
+    /// From any flight with stick or setpoint activity on the axis (no sweep), the closed-loop
+    /// step response setpoint -> rate is measured by regularised (Wiener) deconvolution, with
+    /// its spread and the band the setpoint excites. With --model, the model's step in the
+    /// vehicle's loop (its gains, filters and loop rate from the parameters the log records,
+    /// or --params) is compared with it: rise time, overshoot, settling, and the difference
+    /// between the two curves. The noise report gives the rate's and the D term's spectra, their
+    /// peaks, where a notch would help and whether the D term's noise is high:
+    ///
+    ///     tune review flight.ulg --axis pitch --model pitch.toml --plot figs
+    ///
+    /// Exit status: 0 measured (and predicted, with --model); 1 the model does not predict the
+    /// flight; 2 bad input; 3 the log cannot support the estimate (too little stick activity, or
+    /// an estimate too uncertain for a verdict): the message says what to fly.
+    Review(Box<crate::cli::review::ReviewArgs>),
 }
 
 #[derive(Args, Debug)]

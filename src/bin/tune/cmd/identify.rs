@@ -57,44 +57,7 @@ pub fn run(c: Config) -> Result<Exit> {
     if rep.dropped > 0 {
         notes.push(format!("{} samples dropped (repeated times or values not finite)", rep.dropped));
     }
-    if let Some((name, t, v)) = rep.spikes.first() {
-        warnings.push(format!(
-            "{} isolated spike(s) replaced by the line between their neighbours (the first in {name} at {} s: {}): \
-             logging glitches?",
-            rep.spikes.len(),
-            num(*t, 6),
-            attune::fmt_short(*v, 4)
-        ));
-    }
-    if rep.reordered > 0 {
-        warnings.push(format!("{} samples were out of time order and were sorted", rep.reordered));
-    }
-    if !rep.bridged.is_empty() {
-        warnings.push(format!(
-            "{} gap(s) of up to {} ms interpolated across (the first at {} s in {})",
-            rep.bridged.len(),
-            num(rep.bridged.iter().map(|g| g.1).fold(0.0, f64::max) * 1e3, 3),
-            num(rep.bridged[0].0, 5),
-            rep.bridged[0].2
-        ));
-    }
-    if !rep.cuts.is_empty() {
-        let list: Vec<String> =
-            rep.cuts.iter().map(|(t, g, s)| format!("{} s in {s} at {} s", num(*g, 3), num(*t, 5))).collect();
-        warnings.push(format!(
-            "gaps over 50 ms ({}): the longest piece without one, {}-{} s, is used",
-            list.join(", "),
-            num(rep.span.0, 5),
-            num(rep.span.1, 5)
-        ));
-    }
-    if src.landed.iter().any(|&(t, l)| l && t >= rep.span.0 && t <= rep.span.1) {
-        warnings.push(format!(
-            "the vehicle is landed during part of {}-{} s: exclude the ground and the take-off with --from/--to",
-            num(rep.span.0, 5),
-            num(rep.span.1, 5)
-        ));
-    }
+    crate::logs::resample_warnings(&rep, &src, &mut warnings);
     if kind == LogKind::Csv && sig.dt >= 0.2 {
         warnings.push(format!(
             "the time column steps by {} (a {} Hz log): is it in milliseconds? it must be seconds",

@@ -4,6 +4,7 @@
 pub mod analyze;
 pub mod identify;
 pub mod norm;
+pub mod review;
 pub mod robust;
 pub mod simulate;
 pub mod sweep;

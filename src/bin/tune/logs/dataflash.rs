@@ -254,24 +254,16 @@ pub struct DfSignals {
     pub sources: Vec<(String, String)>,
     pub warnings: Vec<String>,
     pub truncated: bool,
+    /// The log's time (s) that is 0 in the series.
+    pub t0: f64,
 }
 
-/// Reads `path` for axis `axis` (0, 1, 2); an error names what is missing.
+/// Reads `path` for axis `axis` (0, 1, 2) for identification: the rate loop's signals and the
+/// System ID sweep that excited them; an error names what is missing.
 pub fn read(path: &Path, axis: usize) -> Result<DfSignals, String> {
-    let data = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
-    let log = parse(&data)?;
-    let p = ["R", "P", "Y"][axis];
-    let name = ["roll", "pitch", "yaw"][axis];
-    let need = |field: String| {
-        log.series("RATE", &field).filter(|s| !s.is_empty()).ok_or_else(|| {
-            format!(
-                "no RATE.{field} samples{}: log the rate controller (LOG_BITMASK bit 0, attitude fast)",
-                if log.truncated { " (the log is cut short before any)" } else { "" }
-            )
-        })
-    };
-    let (out, rate, des) = (need(format!("{p}Out"))?, need(p.to_string())?, need(format!("{p}Des"))?);
+    let (log, mut sig) = read_flight(path, axis)?;
     let params = log.params();
+    let name = ["roll", "pitch", "yaw"][axis];
     let sidd = log.series("SIDD", "Targ").filter(|s| !s.is_empty());
     let sids_axis = log.series("SIDS", "Ax").and_then(|s| s.last().map(|x| x.1 as i64));
     let sid_axis = sids_axis.or(params.get("SID_AXIS").map(|&v| v as i64)).unwrap_or(0);
@@ -296,24 +288,45 @@ pub fn read(path: &Path, axis: usize) -> Result<DfSignals, String> {
     if swept.is_none() {
         return Err(format!("SID_AXIS = {sid_axis}: the sweep did not excite roll, pitch or yaw"));
     }
-    let t0 = out[0].0.min(rate[0].0);
-    let series = |v: &[(f64, f64)], scale: f64| Series {
-        t: v.iter().map(|x| x.0 - t0).collect(),
-        v: v.iter().map(|x| x.1 * scale).collect(),
-    };
-    let deg = std::f64::consts::PI / 180.0;
-    let mut sources = vec![
-        ("u".to_string(), format!("RATE.{p}Out (normalised)")),
-        ("y".to_string(), format!("RATE.{p} (deg/s, as rad/s)")),
-        ("r".to_string(), format!("RATE.{p}Des (deg/s, as rad/s)")),
-    ];
     let kind = match sid_axis {
         1..=3 => "an angle sweep, in the rate target",
         4..=6 => "a recovery sweep, in the rate target",
         7..=9 => "a rate sweep, in the rate target",
         _ => "a mixer-input sweep",
     };
-    sources.push(("d".to_string(), format!("SIDD.Targ (SID_AXIS = {sid_axis}: {kind}; the instrument)")));
+    sig.sources.push(("d".to_string(), format!("SIDD.Targ (SID_AXIS = {sid_axis}: {kind}; the instrument)")));
+    sig.injection =
+        Some(Series { t: sidd.iter().map(|x| x.0 - sig.t0).collect(), v: sidd.iter().map(|x| x.1).collect() });
+    Ok(sig)
+}
+
+/// Reads `path` for axis `axis` (0, 1, 2): the rate loop's signals of any flight (no sweep
+/// needed), with the warnings about how it was logged, and the parsed log.
+pub fn read_flight(path: &Path, axis: usize) -> Result<(DfLog, DfSignals), String> {
+    let data = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let log = parse(&data)?;
+    let p = ["R", "P", "Y"][axis];
+    let need = |field: String| {
+        log.series("RATE", &field).filter(|s| !s.is_empty()).ok_or_else(|| {
+            format!(
+                "no RATE.{field} samples{}: log the rate controller (LOG_BITMASK bit 0, attitude fast)",
+                if log.truncated { " (the log is cut short before any)" } else { "" }
+            )
+        })
+    };
+    let (out, rate, des) = (need(format!("{p}Out"))?, need(p.to_string())?, need(format!("{p}Des"))?);
+    let params = log.params();
+    let t0 = out[0].0.min(rate[0].0);
+    let series = |v: &[(f64, f64)], scale: f64| Series {
+        t: v.iter().map(|x| x.0 - t0).collect(),
+        v: v.iter().map(|x| x.1 * scale).collect(),
+    };
+    let deg = std::f64::consts::PI / 180.0;
+    let sources = vec![
+        ("u".to_string(), format!("RATE.{p}Out (normalised)")),
+        ("y".to_string(), format!("RATE.{p} (deg/s, as rad/s)")),
+        ("r".to_string(), format!("RATE.{p}Des (deg/s, as rad/s)")),
+    ];
     let mut warnings = Vec::new();
     if let Some(&mask) = params.get("LOG_BITMASK") {
         if (mask as i64) & 1 == 0 {
@@ -338,13 +351,15 @@ pub fn read(path: &Path, axis: usize) -> Result<DfSignals, String> {
     if log.skipped > 0 {
         warnings.push(format!("{} bytes were not part of any message (damage?) and were skipped", log.skipped));
     }
-    Ok(DfSignals {
+    let sig = DfSignals {
         u: series(&out, 1.0),
         y: series(&rate, deg),
         r: series(&des, deg),
-        injection: Some(series(&sidd, 1.0)),
+        injection: None,
         sources,
         warnings,
         truncated: log.truncated,
-    })
+        t0,
+    };
+    Ok((log, sig))
 }

@@ -6,8 +6,9 @@ pub mod dataflash;
 pub mod ulog;
 
 use crate::exit::bad_input;
+use crate::fmt::num;
 use anyhow::Result;
-use attune::ident::Series;
+use attune::ident::{ResampleReport, Series};
 use std::path::Path;
 
 /// What was read, for the report and the model file.
@@ -82,6 +83,16 @@ pub fn read_ulog(path: &Path, axis: usize) -> Result<(Series, Series, Option<Ser
 
 pub fn read_dataflash(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
     let l = dataflash::read(path, axis).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    Ok(dataflash_source(l))
+}
+
+/// A DataFlash log's rate loop without a System ID sweep (an ordinary flight, for a review).
+pub fn read_dataflash_flight(path: &Path, axis: usize) -> Result<(Series, Series, Option<Series>, Source)> {
+    let (_, l) = dataflash::read_flight(path, axis).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    Ok(dataflash_source(l))
+}
+
+fn dataflash_source(l: dataflash::DfSignals) -> (Series, Series, Option<Series>, Source) {
     let mut warnings = l.warnings;
     let mut truncated = None;
     if l.truncated {
@@ -89,7 +100,7 @@ pub fn read_dataflash(path: &Path, axis: usize) -> Result<(Series, Series, Optio
         truncated = Some(w.clone());
         warnings.push(w);
     }
-    Ok((
+    (
         l.u,
         l.y,
         Some(l.r),
@@ -104,5 +115,48 @@ pub fn read_dataflash(path: &Path, axis: usize) -> Result<(Series, Series, Optio
             normalization: Some("ardupilot"),
             truncated,
         },
-    ))
+    )
+}
+
+/// The warnings of a resampling: spikes, reordering, bridged gaps, cuts, and a landed vehicle
+/// inside the segment.
+pub fn resample_warnings(rep: &ResampleReport, src: &Source, warnings: &mut Vec<String>) {
+    if let Some((name, t, v)) = rep.spikes.first() {
+        warnings.push(format!(
+            "{} isolated spike(s) replaced by the line between their neighbours (the first in {name} at {} s: {}): \
+             logging glitches?",
+            rep.spikes.len(),
+            num(*t, 6),
+            attune::fmt_short(*v, 4)
+        ));
+    }
+    if rep.reordered > 0 {
+        warnings.push(format!("{} samples were out of time order and were sorted", rep.reordered));
+    }
+    if !rep.bridged.is_empty() {
+        warnings.push(format!(
+            "{} gap(s) of up to {} ms interpolated across (the first at {} s in {})",
+            rep.bridged.len(),
+            num(rep.bridged.iter().map(|g| g.1).fold(0.0, f64::max) * 1e3, 3),
+            num(rep.bridged[0].0, 5),
+            rep.bridged[0].2
+        ));
+    }
+    if !rep.cuts.is_empty() {
+        let list: Vec<String> =
+            rep.cuts.iter().map(|(t, g, s)| format!("{} s in {s} at {} s", num(*g, 3), num(*t, 5))).collect();
+        warnings.push(format!(
+            "gaps over 50 ms ({}): the longest piece without one, {}-{} s, is used",
+            list.join(", "),
+            num(rep.span.0, 5),
+            num(rep.span.1, 5)
+        ));
+    }
+    if src.landed.iter().any(|&(t, l)| l && t >= rep.span.0 && t <= rep.span.1) {
+        warnings.push(format!(
+            "the vehicle is landed during part of {}-{} s: exclude the ground and the take-off with --from/--to",
+            num(rep.span.0, 5),
+            num(rep.span.1, 5)
+        ));
+    }
 }
