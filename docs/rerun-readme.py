@@ -26,6 +26,7 @@ root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # writes again before it reads it; the simulate guide reads `c_h.toml` and `C_H.toml`.
 FILES = [
     "README.md",
+    "docs/reference/review.md",
     "docs/reference/tune.md",
     "docs/reference/analyze.md",
     "docs/guide/model-to-px4-parameters.md",
@@ -56,7 +57,11 @@ if unlisted or empty:
 work = tempfile.mkdtemp(prefix="attune-readme-")
 for d in ["data", "tests/data", "configs"]:
     shutil.copytree(os.path.join(root, d), os.path.join(work, d))
-env = dict(os.environ, PATH=os.path.join(root, "target", "release") + os.pathsep + os.environ["PATH"])
+# The release `tune` and the examples (`write_flight_logs --fly`, the README's simulated flight
+# after the tune) first on PATH.
+env = dict(os.environ, PATH=os.pathsep.join([os.path.join(root, "target", "release"),
+                                             os.path.join(root, "target", "release", "examples"),
+                                             os.environ["PATH"]]))
 
 def sh(cmd):
     r = subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True)

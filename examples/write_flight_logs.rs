@@ -10,7 +10,10 @@
 //!   which `docs/rerun-readme.py` and `docs/make-figures.sh` make), and beside it
 //!   `flight-torque.ulg`, the same vehicle with the sweep added to the torque command;
 //! * `--bench FILE`: a 125 s flight for timing the whole process
-//!   (`time tune identify FILE --axis pitch --from 2 --to 122`).
+//!   (`time tune identify FILE --axis pitch --from 2 --to 122`);
+//! * `--fly PARAMS FILE`: the same vehicle flown with the pitch gains and filters of a PX4
+//!   parameter file (`tune --emit px4`), 60 s of a pilot's stick inputs in rate mode, logged
+//!   with those parameters: the flight after the tune, for `tune review`.
 
 #[path = "../tests/it/common/flight.rs"]
 #[allow(dead_code)]
@@ -26,6 +29,27 @@ use std::process::ExitCode;
 fn write(path: &Path, f: &Flight) -> Result<(), String> {
     let (u, y, r) = f.fly();
     std::fs::write(path, ulog_writer::px4_log(1, &u, &y, &r)).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The reference vehicle flown with the pitch loop of `params`, logged with them.
+fn fly(params: &Path, path: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(params).map_err(|e| format!("{}: {e}", params.display()))?;
+    let file = attune::autopilot::ParamFile::parse(&text).map_err(|e| format!("{}: {e}", params.display()))?;
+    let get = |n: &str| file.get(n).ok_or_else(|| format!("{}: no {n}", params.display()));
+    let k = file.get("MC_PITCHRATE_K").unwrap_or(1.0);
+    let mut f = Flight::reference();
+    f.gains = [get("MC_PITCHRATE_P")? * k, get("MC_PITCHRATE_I")? * k, get("MC_PITCHRATE_D")? * k, get("MC_PITCH_P")?];
+    f.gyro_hz = file.get("IMU_GYRO_CUTOFF").unwrap_or(f.gyro_hz);
+    f.dterm_hz = file.get("IMU_DGYRO_CUTOFF").unwrap_or(f.dterm_hz);
+    f.rate_hz = file.get("IMU_GYRO_RATEMAX").unwrap_or(f.rate_hz);
+    f.att_every = (f.rate_hz / file.get("IMU_INTEG_RATE").unwrap_or(250.0)).round().max(1.0) as usize;
+    f.sticks = Some(60f64.to_radians());
+    f.duration = 60.0;
+    f.seed = 11;
+    let (u, y, r) = f.fly();
+    let logged: Vec<(&str, f32)> = file.values.iter().map(|(n, v)| (n.as_str(), *v as f32)).collect();
+    std::fs::write(path, ulog_writer::px4_log_with_params(1, &u, &y, &r, &logged))
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn run(args: &[String]) -> Result<(), String> {
@@ -44,7 +68,8 @@ fn run(args: &[String]) -> Result<(), String> {
             f.doublets = (6.0, 0.05);
             write(&path.with_file_name("flight-torque.ulg"), &f)
         }
-        _ => Err("usage: write_flight_logs FILE.ulg | --bench FILE.ulg".into()),
+        [flag, params, path] if flag == "--fly" => fly(Path::new(params), Path::new(path)),
+        _ => Err("usage: write_flight_logs FILE.ulg | --bench FILE.ulg | --fly PARAMS FILE.ulg".into()),
     }
 }
 

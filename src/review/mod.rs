@@ -116,6 +116,10 @@ pub fn compare(measured: &MeasuredStep, predicted: &[f64], dt: f64) -> Compariso
     Comparison { predicted: p, figures, rms_error: rms, max_error: max, verdict, reason }
 }
 
+/// Below this Nyquist frequency (Hz) the noise report warns that it sees no vibration: propeller
+/// and frame modes of small multirotors are at 80–300 Hz.
+pub const LOW_RATE_NYQUIST_HZ: f64 = 100.0;
+
 /// A configured notch, for the suggestions: centre and −3 dB width (Hz).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct NotchBand {
@@ -163,6 +167,16 @@ pub fn noise_report(
         .filter(|p| !notches.iter().any(|n| (p.f_hz - n.center_hz).abs() <= 0.5 * n.width_hz.max(1.0)))
         .collect();
     let mut warnings = Vec::new();
+    let nyquist = 0.5 / dt;
+    if nyquist < LOW_RATE_NYQUIST_HZ {
+        warnings.push(format!(
+            "the rate is logged at {} Hz: its spectrum stops at {} Hz, below the motors' and the frame's vibrations, so \
+             the noise report cannot see them; log the rate loop at its own rate (PX4: SDLOG_PROFILE with the high-rate \
+             bit 4; ArduPilot: LOG_BITMASK bit 0, attitude fast)",
+            crate::fmt_short(1.0 / dt, 4),
+            crate::fmt_short(nyquist, 3)
+        ));
+    }
     for p in &notch_candidates {
         warnings.push(format!(
             "the rate has a peak at {} Hz, {} dB above the spectrum around it, that no notch covers: a notch there \

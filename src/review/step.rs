@@ -17,7 +17,8 @@
 //!   estimate's random error;
 //! * **the setpoint's spectrum:** `excited_hz`, up to which the setpoint's coherence with the
 //!   rate stays above 0.5 (and its power within 50 dB of its peak). A step response needs
-//!   content up to about twice the loop's bandwidth (`0.35/t_rise`).
+//!   content beyond the loop's bandwidth (`0.35/t_rise`): the simulated stick flights of the
+//!   tests, excited to 1.8 times it, measure their true step to within 0.02 rms.
 //!
 //! Written here because no crate estimates step responses from flight data; the solve is
 //! nalgebra's Cholesky.
@@ -114,7 +115,8 @@ impl StepFigures {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Confidence {
-    /// Spread ≤ [`SPREAD_GOOD`] and the setpoint excites twice the loop's bandwidth.
+    /// Spread ≤ [`SPREAD_GOOD`] and the setpoint excites [`EXCITED_GOOD`] times the loop's
+    /// bandwidth.
     Good,
     /// Spread ≤ [`SPREAD_USABLE`] and the setpoint excites the loop's bandwidth.
     Marginal,
@@ -122,6 +124,8 @@ pub enum Confidence {
     Poor,
 }
 
+/// A good estimate's setpoint excites this many times the loop's bandwidth.
+pub const EXCITED_GOOD: f64 = 1.5;
 /// Root-mean-square jackknife spread (of a unit step) of a good estimate.
 pub const SPREAD_GOOD: f64 = 0.05;
 /// And of a usable one.
@@ -302,14 +306,14 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
     let bw = figures.bandwidth_hz();
     let (confidence, reason) = match bw {
         None => (Confidence::Poor, Some("the estimate does not rise to 90 % of its final value".to_string())),
-        Some(bw) if spread_rms <= SPREAD_GOOD && excited_hz >= 2.0 * bw => (Confidence::Good, None),
+        Some(bw) if spread_rms <= SPREAD_GOOD && excited_hz >= EXCITED_GOOD * bw => (Confidence::Good, None),
         Some(bw) if spread_rms <= SPREAD_USABLE && excited_hz >= bw => (
             Confidence::Marginal,
             Some(if spread_rms > SPREAD_GOOD {
                 format!("the estimate varies by {} rms from one part of the flight to another", crate::fmt_short(spread_rms, 2))
             } else {
                 format!(
-                    "the setpoint excites up to {} Hz, less than twice the loop's {} Hz",
+                    "the setpoint excites up to {} Hz, less than {EXCITED_GOOD} times the loop's {} Hz",
                     crate::fmt_short(excited_hz, 3),
                     crate::fmt_short(bw, 3)
                 )

@@ -93,6 +93,8 @@ fn a_px4_stick_flight_is_measured_and_predicted_and_other_gains_are_caught() {
     eprintln!("figures {} / {}", v["measured"]["figures"], v["prediction"]["figures"]);
     assert_eq!(code, Some(0), "{v}");
     assert!(err < 0.03, "{err}");
+    assert_eq!(v["measured"]["confidence"], "good", "{}", v["measured"]["confidence_reason"]);
+    assert_eq!(v["prediction"]["gains"]["kp"].as_f64().unwrap() as f32, kp as f32, "the gains the log records");
     // Flown with 1.6 times the P and D the log records (the log says one thing, the vehicle
     // flies another).
     let mut hot = f.clone();
@@ -206,4 +208,29 @@ fn a_quiet_stick_is_refused_and_a_vibration_is_found_without_a_model() {
     // No prediction without a model.
     let (_, v) = tune_json(&["review", log.to_str().unwrap(), "--axis", "pitch"]);
     assert!(v["prediction"].is_null() && v["measured"]["y"].is_array());
+}
+
+#[test]
+fn bad_options_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("f.csv");
+    std::fs::write(&csv, "time_s,u,y,r\n0,0,0,0\n0.001,0,0,0\n").unwrap();
+    let fake_bin = dir.path().join("f.bin");
+    std::fs::write(&fake_bin, "not a log").unwrap();
+    let model = dir.path().join("m.toml");
+    std::fs::write(&model, "[tf]\nnum = [1]\nden = [1, 1]\n").unwrap();
+    for (args, says) in [
+        (vec![csv.to_str().unwrap(), "--axis", "pitch", "--length", "5"], "--length"),
+        (vec![csv.to_str().unwrap(), "--axis", "pitch", "--model", model.to_str().unwrap()], "--autopilot"),
+        (vec![fake_bin.to_str().unwrap(), "--axis", "pitch"], "not a DataFlash log"),
+        (
+            vec![csv.to_str().unwrap(), "--axis", "pitch", "--model", "missing.toml", "--autopilot", "px4"],
+            "no such file",
+        ),
+    ] {
+        let out = common::tune().arg("review").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says) && out.stdout.is_empty(), "{args:?}: {err}");
+    }
 }

@@ -150,7 +150,10 @@ pub fn px4_log_with_params(
             samples: rates,
         },
     ];
-    let mut all = vec![("SDLOG_PROFILE", 25.0), ("IMU_GYRO_RATEMAX", 1000.0)];
+    let mut all: Vec<(&str, f32)> = [("SDLOG_PROFILE", 25.0), ("IMU_GYRO_RATEMAX", 1000.0)]
+        .into_iter()
+        .filter(|(n, _)| !params.iter().any(|(m, _)| m == n))
+        .collect();
     all.extend_from_slice(params);
     write(&topics, &all, 0)
 }
