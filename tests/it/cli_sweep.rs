@@ -51,6 +51,86 @@ fn threads_and_shards_do_not_change_any_number() {
     assert_eq!(shards, one, "the shards together differ from the unsharded sweep");
 }
 
+#[test]
+fn shards_from_the_schedulers_environment_merge_into_the_serial_table() {
+    // Four shards started at once as a job array would start them: two as Slurm array tasks
+    // (ids 1 and 2 of an array from 1), two as Kubernetes Indexed Job pods (indices 2 and 3).
+    let dir = tempfile::tempdir().unwrap();
+    let shard = |k: usize| dir.path().join(format!("shard-{k}.csv"));
+    let mut jobs = Vec::new();
+    for k in 0..4 {
+        let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("tune"));
+        cmd.arg("sweep").args(GRID).arg("data/pitch.toml").args(["--threads", "1", "-o"]).arg(shard(k));
+        if k < 2 {
+            cmd.args(["--shard", "auto"])
+                .env("SLURM_ARRAY_TASK_ID", (k + 1).to_string())
+                .env("SLURM_ARRAY_TASK_MIN", "1")
+                .env("SLURM_ARRAY_TASK_COUNT", "4");
+        } else {
+            cmd.args(["--shard", "auto/4"]).env("JOB_COMPLETION_INDEX", k.to_string());
+        }
+        jobs.push(cmd.stderr(std::process::Stdio::null()).spawn().unwrap());
+    }
+    for mut j in jobs {
+        assert!(j.wait().unwrap().success());
+    }
+    let serial = dir.path().join("serial.csv");
+    tune().arg("sweep").args(GRID).arg("data/pitch.toml").arg("-o").arg(&serial).assert().success();
+    let merged = dir.path().join("merged.csv");
+    let merge = |files: &[std::path::PathBuf], out: &Path| {
+        tune().args(["sweep", "merge"]).args(files).arg("-o").arg(out).output().unwrap()
+    };
+    let all: Vec<_> = (0..4).map(shard).collect();
+    let out = merge(&all, &merged);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(table(&merged), table(&serial), "the merged shards differ from the serial sweep");
+    let cases: Vec<usize> =
+        csv::Reader::from_path(&merged).unwrap().records().map(|r| r.unwrap()[0].parse().unwrap()).collect();
+    assert_eq!(cases, (0..12).collect::<Vec<_>>(), "rows in case order");
+    let prov = |p: &Path| {
+        std::fs::read_to_string(
+            p.with_file_name(format!("{}.provenance.json", p.file_name().unwrap().to_str().unwrap())),
+        )
+        .unwrap()
+    };
+    assert_eq!(prov(&merged), prov(&serial), "the merged sweep's provenance is the serial run's");
+    // A shard left out, one given twice, a shard of another run, an existing output.
+    let other = dir.path().join("other.csv");
+    tune()
+        .arg("sweep")
+        .args(GRID)
+        .args(["data/pitch.toml", "--seed", "2", "--shard", "4/4", "-o"])
+        .arg(&other)
+        .assert()
+        .success();
+    for (files, says) in [
+        (all[..3].to_vec(), "shard 4/4 not given"),
+        (vec![all[0].clone(), all[1].clone(), all[1].clone(), all[3].clone()], "both are shard 2/4"),
+        (vec![all[0].clone(), all[1].clone(), all[2].clone(), other.clone()], "another run"),
+        (vec![serial.clone()], "not a shard"),
+    ] {
+        let out = merge(&files, &dir.path().join("bad.csv"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(says), "{says}: {err}");
+        assert!(!dir.path().join("bad.csv").exists());
+    }
+    let out = merge(&all, &merged);
+    assert!(out.status.code() == Some(2) && String::from_utf8_lossy(&out.stderr).contains("exists"));
+    // Outside a scheduler, auto says what it needs.
+    let out = tune()
+        .arg("sweep")
+        .args(GRID)
+        .args(["data/pitch.toml", "--shard", "auto", "-o"])
+        .arg(dir.path().join("x.csv"))
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("give --shard I/N"));
+}
+
 fn rows_in(path: &Path) -> usize {
     std::fs::read_to_string(path).map(|t| t.matches('\n').count().saturating_sub(1)).unwrap_or(0)
 }

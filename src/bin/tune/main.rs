@@ -38,7 +38,10 @@ fn run() -> anyhow::Result<Exit> {
         Some(cli::Command::Norm(a)) => cmd::norm::run(cli::norm::config(a)?),
         Some(cli::Command::Analyze(a)) => cmd::analyze::run(cli::analyze::config(a)?),
         Some(cli::Command::Simulate(a)) => cmd::simulate::run(cli::simulate::config(a)?),
-        Some(cli::Command::Sweep(a)) => cmd::sweep::run(cli::sweep::config(a)?),
+        Some(cli::Command::Sweep(a)) => match &a.action {
+            Some(cli::sweep::SweepAction::Merge(m)) => cmd::sweep::merge(m),
+            None => cmd::sweep::run(cli::sweep::config(a)?),
+        },
         Some(cli::Command::Identify(a)) => cmd::identify::run(cli::identify::config(a)?),
         Some(cli::Command::Review(a)) => cmd::review::run(cli::review::config(a)?),
         None if cli.tune.robust => cmd::robust::run(cli::robust::config(&cli.tune)?),

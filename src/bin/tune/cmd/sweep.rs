@@ -190,3 +190,114 @@ pub fn run(c: Config) -> Result<Exit> {
     }
     Ok(Exit::Ok)
 }
+
+/// `tune sweep merge`: the shards' rows, checked to be one run's and every case once, in case
+/// order, with the whole sweep's provenance.
+pub fn merge(m: &MergeArgs) -> Result<Exit> {
+    let inputs: Vec<&Path> = m.shards.iter().map(|p| p.as_path()).collect();
+    crate::io::check_outputs(&[m.output.as_path()], None, &inputs)?;
+    if m.output.exists() {
+        return Err(bad_input(format!("{}: exists; merge into a new file", m.output.display())));
+    }
+    let is_jsonl = |p: &Path| p.extension().is_some_and(|e| e == "jsonl");
+    let fmt = if is_jsonl(&m.shards[0]) { SweepFormat::Jsonl } else { SweepFormat::Csv };
+    if m.shards.iter().any(|p| is_jsonl(p) != (fmt == SweepFormat::Jsonl))
+        || is_jsonl(&m.output) != (fmt == SweepFormat::Jsonl)
+    {
+        return Err(bad_input(
+            "tune sweep merge: the shards and the output must all be CSV or all JSON Lines (.jsonl)",
+        ));
+    }
+    let mut first: Option<(std::path::PathBuf, Provenance)> = None;
+    let mut seen: Vec<Option<std::path::PathBuf>> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
+    let mut n_shards = 0;
+    for path in &m.shards {
+        let prov_path = provenance_path(path);
+        let prov: Provenance = std::fs::read_to_string(&prov_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or_else(|| bad_input(format!("{}: no readable {} beside it", path.display(), prov_path.display())))?;
+        let (i, n) = match prov.shard.as_deref().map(|s| parse_shard(s, |_| None)) {
+            Some(Ok(v)) => v,
+            _ => {
+                return Err(bad_input(format!(
+                    "{}: not a shard (its provenance records no --shard I/N)",
+                    path.display()
+                )))
+            }
+        };
+        match &first {
+            None => {
+                n_shards = n;
+                seen = vec![None; n];
+                first = Some((path.clone(), Provenance { shard: None, ..prov }));
+            }
+            Some((p0, f)) => {
+                let same = Provenance { shard: None, ..prov };
+                if &same != f {
+                    return Err(bad_input(format!(
+                        "{}: another run than {} (the model, the cases or the options differ: compare their \
+                         .provenance.json)",
+                        path.display(),
+                        p0.display()
+                    )));
+                }
+                if n != n_shards {
+                    return Err(bad_input(format!(
+                        "{}: shard {}/{n}, but {} is one of {n_shards}",
+                        path.display(),
+                        i + 1,
+                        p0.display()
+                    )));
+                }
+            }
+        }
+        if let Some(other) = &seen[i] {
+            return Err(bad_input(format!("{} and {}: both are shard {}/{n}", other.display(), path.display(), i + 1)));
+        }
+        seen[i] = Some(path.clone());
+        let (_, shard_rows, _) = existing(path, fmt)?;
+        if let Some(r) = shard_rows.iter().find(|r| r.case % n != i) {
+            return Err(bad_input(format!("{}: case {} is not one of shard {}/{n}'s", path.display(), r.case, i + 1)));
+        }
+        rows.extend(shard_rows);
+    }
+    let (_, prov) = first.expect("at least one shard");
+    let missing_shards: Vec<String> =
+        seen.iter().enumerate().filter(|(_, s)| s.is_none()).map(|(i, _)| format!("{}/{n_shards}", i + 1)).collect();
+    if !missing_shards.is_empty() {
+        return Err(bad_input(format!("tune sweep merge: shard {} not given", missing_shards.join(", "))));
+    }
+    rows.sort_by_key(|r| r.case);
+    if let Some(w) = rows.windows(2).find(|w| w[0].case == w[1].case || w[0].key == w[1].key) {
+        return Err(bad_input(format!("tune sweep merge: case {} appears twice", w[1].case)));
+    }
+    let have: HashSet<usize> = rows.iter().map(|r| r.case).collect();
+    let missing: Vec<usize> = (0..prov.cases).filter(|c| !have.contains(c)).collect();
+    if !missing.is_empty() {
+        let list: Vec<String> = missing.iter().take(8).map(|c| c.to_string()).collect();
+        return Err(bad_input(format!(
+            "tune sweep merge: {} of the {} cases are in no shard (case {}{}): finish the shard with --resume",
+            missing.len(),
+            prov.cases,
+            list.join(", "),
+            if missing.len() > 8 { ", ..." } else { "" }
+        )));
+    }
+    let mut out = Vec::new();
+    for (k, row) in rows.iter().enumerate() {
+        match fmt {
+            SweepFormat::Csv => out.extend(csv_line(row, k == 0)?),
+            SweepFormat::Jsonl => {
+                out.extend(serde_json::to_string(row).map_err(|e| failure(e.to_string()))?.into_bytes());
+                out.push(b'\n');
+            }
+        }
+    }
+    let prov_text = serde_json::to_string_pretty(&prov)? + "\n";
+    write_atomic(&provenance_path(&m.output), prov_text.as_bytes())?;
+    write_atomic(&m.output, &out)?;
+    eprintln!("merged {} shards: {} cases into {}", n_shards, rows.len(), m.output.display());
+    Ok(Exit::Ok)
+}
