@@ -13,7 +13,7 @@ pub mod scenario;
 
 pub use frd::{parse_frd_csv, FrdData};
 pub use gains::{GainsFile, GainsHeader};
-pub use model::{Axis, Dynamics, FrdRef, InputKind, LtiModel, Model, Uncertainty};
+pub use model::{Axis, Dynamics, FrdRef, InputKind, LtiModel, Model, ModelNorm, Uncertainty};
 pub use requirement::{Requirement, SensitivitySpec};
 pub use scenario::parse_scenario;
 

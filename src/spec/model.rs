@@ -542,3 +542,51 @@ mod tests {
         assert!(!e.to_string().contains('\n'));
     }
 }
+
+/// The H∞ norm of a model file's LTI model, with the file's own form as the reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelNorm {
+    /// The norm, its peak and stability; `value` and `peak_rad_s` are the file's form's where
+    /// it disagrees with the realisation.
+    pub norm: crate::norm::HinfNorm,
+    /// When the realisation's value differs from the file's own form's (beyond 1e-9): the
+    /// realisation's value, what the form is, and why the realisation can be off.
+    pub realisation_differs: Option<(f64, &'static str, &'static str)>,
+}
+
+impl LtiModel {
+    /// `‖G‖∞` (delays ignored: they are all-pass). A `[zpk]` model's stability is its poles',
+    /// exactly; where a realisation can be off (a cluster of lightly damped poles), the peak is
+    /// evaluated again on the file's own form: a `[zpk]` model's product, a `[tf]` model's
+    /// polynomials by compensated Horner, and that value is the one reported.
+    pub fn hinf_norm(&self, opts: &crate::norm::HinfOptions) -> crate::Result<ModelNorm> {
+        let opts = match self {
+            LtiModel::Zpk(z, _) => crate::norm::HinfOptions { known_poles: Some(z.poles.clone()), ..opts.clone() },
+            _ => opts.clone(),
+        };
+        let mut r = crate::norm::hinf_norm(&self.to_ss(), &opts)?;
+        let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
+        let reference = match self {
+            LtiModel::Zpk(z, _) if r.stability.is_stable() => Some((
+                crate::norm::zpk_peak(z.gain, &z.zeros, &z.poles, &hints),
+                "product form",
+                " (the realisation of these clustered poles is ill-conditioned)",
+            )),
+            LtiModel::Tf(g) if r.stability.is_stable() => Some((
+                crate::norm::tf_peak(g.num(), g.den(), &g.poles().unwrap_or_default(), &hints),
+                "polynomials (compensated evaluation)",
+                "",
+            )),
+            _ => None,
+        };
+        let mut differs = None;
+        if let Some(((v, w), what, why)) = reference {
+            if v.is_finite() && (v - r.value).abs() > 1e-9 * v.max(r.value) {
+                differs = Some((r.value, what, why));
+                r.value = v;
+                r.peak_rad_s = Some(w);
+            }
+        }
+        Ok(ModelNorm { norm: r, realisation_differs: differs })
+    }
+}

@@ -8,7 +8,7 @@ use crate::cli::Format;
 use crate::exit::Exit;
 use crate::fmt::num;
 use anyhow::Result;
-use attune::norm::{hinf_norm, Stability};
+use attune::norm::Stability;
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -39,54 +39,25 @@ pub fn run(c: Config) -> Result<Exit> {
                 continue;
             }
         };
-        let sys = match model.lti() {
-            Ok(l) => l.to_ss(),
+        let lti = match model.lti() {
+            Ok(l) => l,
             Err(e) => {
                 eprintln!("error: {}: {e}", path.display());
                 status = Exit::BadInput;
                 continue;
             }
         };
-        // A [zpk] file gives the poles: stability is theirs, exactly.
-        let opts = match model.lti() {
-            Ok(attune::spec::LtiModel::Zpk(z, _)) => {
-                attune::norm::HinfOptions { known_poles: Some(z.poles.clone()), ..c.opts.clone() }
-            }
-            _ => c.opts.clone(),
-        };
-        match hinf_norm(&sys, &opts) {
-            Ok(mut r) => {
-                // The file's own form is the reference where a realisation can be off (a cluster
-                // of lightly damped poles): a [zpk] model's product form, a [tf] model's
-                // polynomials by compensated Horner. Where they disagree with the realisation,
-                // the file's value is reported, and the run says so.
-                let hints: Vec<f64> = r.peak_rad_s.into_iter().collect();
-                let reference = match model.lti() {
-                    Ok(attune::spec::LtiModel::Zpk(z, _)) if r.stability.is_stable() => Some((
-                        attune::norm::zpk_peak(z.gain, &z.zeros, &z.poles, &hints),
-                        "product form",
-                        " (the realisation of these clustered poles is ill-conditioned)",
-                    )),
-                    Ok(attune::spec::LtiModel::Tf(g)) if r.stability.is_stable() => Some((
-                        attune::norm::tf_peak(g.num(), g.den(), &g.poles().unwrap_or_default(), &hints),
-                        "polynomials (compensated evaluation)",
-                        "",
-                    )),
-                    _ => None,
-                };
-                if let Some(((v, w), what, why)) = reference {
-                    if v.is_finite() && (v - r.value).abs() > 1e-9 * v.max(r.value) {
-                        eprintln!(
-                            "note: {}: the realisation gives {}, the file's {what} {} at {} rad/s; the file's value is \
-                             reported{why}",
-                            path.display(),
-                            crate::fmt::num(r.value, 10),
-                            crate::fmt::num(v, 10),
-                            crate::fmt::num(w, 10)
-                        );
-                        r.value = v;
-                        r.peak_rad_s = Some(w);
-                    }
+        match lti.hinf_norm(&c.opts) {
+            Ok(attune::spec::ModelNorm { norm: r, realisation_differs }) => {
+                if let (Some((v, what, why)), Some(w)) = (realisation_differs, r.peak_rad_s) {
+                    eprintln!(
+                        "note: {}: the realisation gives {}, the file's {what} {} at {} rad/s; the file's value is \
+                         reported{why}",
+                        path.display(),
+                        crate::fmt::num(v, 10),
+                        crate::fmt::num(r.value, 10),
+                        crate::fmt::num(w, 10)
+                    );
                 }
                 if r.extended_precision {
                     eprintln!(
