@@ -27,6 +27,7 @@ root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FILES = [
     "README.md",
     "docs/reference/review.md",
+    "docs/guide/python.md",
     "docs/reference/tune.md",
     "docs/reference/analyze.md",
     "docs/guide/model-to-px4-parameters.md",
@@ -55,7 +56,7 @@ if unlisted or empty:
     sys.exit(2)
 
 work = tempfile.mkdtemp(prefix="attune-readme-")
-for d in ["data", "tests/data", "configs"]:
+for d in ["data", "tests/data", "configs", "python/examples"]:
     shutil.copytree(os.path.join(root, d), os.path.join(work, d))
 # The release `tune` and the examples (`write_flight_logs --fly`, the README's simulated flight
 # after the tune) first on PATH.

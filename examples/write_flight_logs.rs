@@ -8,7 +8,8 @@
 //!
 //! * `FILE`: the reference flight (100 s, 1 kHz, a rate-setpoint sweep: the README's example,
 //!   which `docs/rerun-readme.py` and `docs/make-figures.sh` make), and beside it
-//!   `flight-torque.ulg`, the same vehicle with the sweep added to the torque command;
+//!   `flight-torque.ulg`, the same vehicle with the sweep added to the torque command, and
+//!   `flight.csv`, the reference flight's `time_s,u,y,r` (for the Python guide);
 //! * `--bench FILE`: a 125 s flight for timing the whole process
 //!   (`time tune identify FILE --axis pitch --from 2 --to 122`);
 //! * `--fly PARAMS FILE`: the same vehicle flown with the pitch gains and filters of a PX4
@@ -63,6 +64,17 @@ fn run(args: &[String]) -> Result<(), String> {
         [path] if !path.starts_with('-') => {
             let path = Path::new(path);
             write(path, &Flight::reference())?;
+            let (u, y, r) = Flight::reference().fly();
+            // r is published every 4th sample: held between its updates, at u's stamps.
+            let mut csv = String::from("time_s,u,y,r\n");
+            let mut j = 0;
+            for k in 0..u.t.len() {
+                while j + 1 < r.t.len() && r.t[j + 1] <= u.t[k] {
+                    j += 1;
+                }
+                csv += &format!("{:?},{:?},{:?},{:?}\n", u.t[k], u.v[k], y.v[k], r.v[j]);
+            }
+            std::fs::write(path.with_file_name("flight.csv"), csv).map_err(|e| format!("flight.csv: {e}"))?;
             let mut f = Flight::reference();
             f.torque_sweep = Some(0.1);
             f.doublets = (6.0, 0.05);
