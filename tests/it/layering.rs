@@ -11,7 +11,7 @@ const LAYERS: &[&[&str]] = &[
     &["linalg", "error", "lti"],
     &["norm"],
     &["arch", "weights", "loops", "axis"],
-    &["metrics", "response", "tuning", "sim", "ident", "autopilot"],
+    &["metrics", "response", "tuning", "sim", "ident", "autopilot", "review"],
     &["spec"],
     &["sweep", "plot", "export"],
 ];

@@ -124,18 +124,7 @@ pub struct Config<'a> {
     pub a: &'a IdentifyArgs,
     pub axis: attune::spec::Axis,
     pub opts: IdentifyOptions,
-    pub kind: LogKind,
-}
-
-/// What kind of log the file is, from its first bytes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LogKind {
-    /// PX4 ULog (`ULog` magic).
-    Ulog,
-    /// ArduPilot DataFlash (`0xA3 0x95 0x80`: an FMT message).
-    DataFlash,
-    /// Anything else is read as CSV.
-    Csv,
+    pub kind: crate::logs::LogKind,
 }
 
 /// Validates the arguments of `tune identify` (the log is only opened to read its magic bytes).
@@ -156,8 +145,8 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
             return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
         }
     }
-    let kind = crate::cli::review::log_kind(&a.log)?;
-    if kind != LogKind::Csv && a.columns.is_some() {
+    let kind = crate::logs::log_kind(&a.log)?;
+    if kind != crate::logs::LogKind::Csv && a.columns.is_some() {
         return Err(bad_input(
             "--columns applies to CSV logs; a ULog's topics and a DataFlash log's messages are fixed",
         ));

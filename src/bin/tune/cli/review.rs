@@ -1,13 +1,13 @@
 //! `tune review`: its arguments, validated before any work.
 
-use crate::cli::identify::LogKind;
 use crate::cli::{AxisArg, Format};
 use crate::exit::{bad, bad_input};
+use crate::logs::{log_kind, LogKind};
 use anyhow::Context as _;
 use anyhow::Result;
 use attune::autopilot::{ParamFile, ProfileSpec};
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The figures `--plot` writes.
 pub const FIGURES: [&str; 2] = ["review.svg", "noise.svg"];
@@ -111,33 +111,4 @@ pub fn config(a: &ReviewArgs) -> Result<Config<'_>> {
     }
     let sets = crate::cli::autopilot::parse_sets(&a.set)?;
     Ok(Config { a, axis: a.axis.into(), kind, spec, params, sets })
-}
-
-/// What kind of log `path` is, from its first bytes (a `.ulg` or `.bin` that is not one is
-/// refused).
-pub fn log_kind(path: &Path) -> Result<LogKind> {
-    let mut head = [0u8; 4];
-    {
-        use std::io::Read;
-        let mut f = std::fs::File::open(path).with_context(|| bad(format!("{}: cannot read", path.display())))?;
-        let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", path.display())))?;
-        head[n..].fill(0);
-    }
-    let kind = if &head == b"ULog" {
-        LogKind::Ulog
-    } else if head[..3] == [0xA3, 0x95, 0x80] {
-        LogKind::DataFlash
-    } else {
-        LogKind::Csv
-    };
-    if kind != LogKind::Ulog && path.extension().is_some_and(|e| e == "ulg") {
-        return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", path.display())));
-    }
-    if kind != LogKind::DataFlash && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
-        return Err(bad_input(format!(
-            "{}: not a DataFlash log (it does not start with an FMT message, 0xA3 0x95 0x80)",
-            path.display()
-        )));
-    }
-    Ok(kind)
 }

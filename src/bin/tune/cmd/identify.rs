@@ -2,12 +2,12 @@
 //!
 //! `run` only: the configuration is `crate::cli::identify`.
 
-use crate::cli::identify::LogKind;
 use crate::cli::identify::*;
 use crate::cli::{Format, IdentifyArgs};
 use crate::exit::{bad, bad_input, Exit};
 use crate::fmt::num;
 use crate::logs::csv::read_csv;
+use crate::logs::LogKind;
 use crate::logs::{read_dataflash, read_ulog, Source};
 use anyhow::Context as _;
 use anyhow::Result;

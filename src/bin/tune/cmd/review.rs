@@ -3,11 +3,11 @@
 //!
 //! `run` only: the configuration is `crate::cli::review`.
 
-use crate::cli::identify::LogKind;
 use crate::cli::review::Config;
 use crate::cli::Format;
 use crate::exit::{bad, bad_input, Exit};
 use crate::fmt::num;
+use crate::logs::LogKind;
 use crate::logs::{read_ulog, Source};
 use anyhow::Context as _;
 use anyhow::Result;

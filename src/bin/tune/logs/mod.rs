@@ -5,8 +5,9 @@ pub mod csv;
 pub mod dataflash;
 pub mod ulog;
 
-use crate::exit::bad_input;
+use crate::exit::{bad, bad_input};
 use crate::fmt::num;
+use anyhow::Context as _;
 use anyhow::Result;
 use attune::ident::{ResampleReport, Series};
 use std::path::Path;
@@ -159,4 +160,44 @@ pub fn resample_warnings(rep: &ResampleReport, src: &Source, warnings: &mut Vec<
             num(rep.span.1, 5)
         ));
     }
+}
+
+/// What kind of log the file is, from its first bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogKind {
+    /// PX4 ULog (`ULog` magic).
+    Ulog,
+    /// ArduPilot DataFlash (`0xA3 0x95 0x80`: an FMT message).
+    DataFlash,
+    /// Anything else is read as CSV.
+    Csv,
+}
+
+/// What kind of log `path` is, from its first bytes (a `.ulg` or `.bin` that is not one is
+/// refused).
+pub fn log_kind(path: &Path) -> Result<LogKind> {
+    let mut head = [0u8; 4];
+    {
+        use std::io::Read;
+        let mut f = std::fs::File::open(path).with_context(|| bad(format!("{}: cannot read", path.display())))?;
+        let n = f.read(&mut head).with_context(|| bad(format!("{}: cannot read", path.display())))?;
+        head[n..].fill(0);
+    }
+    let kind = if &head == b"ULog" {
+        LogKind::Ulog
+    } else if head[..3] == [0xA3, 0x95, 0x80] {
+        LogKind::DataFlash
+    } else {
+        LogKind::Csv
+    };
+    if kind != LogKind::Ulog && path.extension().is_some_and(|e| e == "ulg") {
+        return Err(bad_input(format!("{}: not a ULog file (no ULog magic at the start)", path.display())));
+    }
+    if kind != LogKind::DataFlash && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bin")) {
+        return Err(bad_input(format!(
+            "{}: not a DataFlash log (it does not start with an FMT message, 0xA3 0x95 0x80)",
+            path.display()
+        )));
+    }
+    Ok(kind)
 }
