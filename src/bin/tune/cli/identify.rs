@@ -135,16 +135,7 @@ pub fn config(a: &IdentifyArgs) -> Result<Config<'_>> {
     let band = a.band.as_deref().map(parse_band).transpose()?;
     let order = parse_order(&a.order)?;
     let delay = parse_delay(&a.delay)?;
-    for (name, v) in [("--from", a.from), ("--to", a.to)] {
-        if v.is_some_and(|x| !x.is_finite() || x < 0.0) {
-            return Err(bad_input(format!("{name}: must be a finite time >= 0 s")));
-        }
-    }
-    if let (Some(f), Some(t)) = (a.from, a.to) {
-        if t <= f {
-            return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
-        }
-    }
+    crate::cli::check_segment(a.from, a.to)?;
     let kind = crate::logs::log_kind(&a.log)?;
     if kind != crate::logs::LogKind::Csv && a.columns.is_some() {
         return Err(bad_input(

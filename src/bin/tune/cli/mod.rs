@@ -22,6 +22,21 @@ pub use crate::report::ReportFormat;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+/// `--from`/`--to` of a log's segment: finite times >= 0, in order (checked before any work).
+pub fn check_segment(from: Option<f64>, to: Option<f64>) -> anyhow::Result<()> {
+    for (name, v) in [("--from", from), ("--to", to)] {
+        if v.is_some_and(|x| !x.is_finite() || x < 0.0) {
+            return Err(crate::exit::bad_input(format!("{name}: must be a finite time >= 0 s")));
+        }
+    }
+    if let (Some(f), Some(t)) = (from, to) {
+        if t <= f {
+            return Err(crate::exit::bad_input(format!("--from {f} --to {t}: the segment is empty")));
+        }
+    }
+    Ok(())
+}
+
 /// Output formats of `tune norm`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Format {

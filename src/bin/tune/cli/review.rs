@@ -69,16 +69,7 @@ pub struct Config<'a> {
 /// Validates the arguments and reads the small inputs (the model is read by the run).
 pub fn config(a: &ReviewArgs) -> Result<Config<'_>> {
     crate::io::check_outputs(&[], a.plot.as_deref().map(|d| (d, &FIGURES[..])), &[a.log.as_path()])?;
-    for (name, v) in [("--from", a.from), ("--to", a.to)] {
-        if v.is_some_and(|x| !x.is_finite() || x < 0.0) {
-            return Err(bad_input(format!("{name}: must be a finite time >= 0 s")));
-        }
-    }
-    if let (Some(f), Some(t)) = (a.from, a.to) {
-        if t <= f {
-            return Err(bad_input(format!("--from {f} --to {t}: the segment is empty")));
-        }
-    }
+    crate::cli::check_segment(a.from, a.to)?;
     if !(0.1..=2.0).contains(&a.length) {
         return Err(bad_input(format!("--length: {} s must be within 0.1 to 2 s", a.length)));
     }

@@ -107,11 +107,10 @@ pub fn run(c: Config) -> Result<Exit> {
             dir.display()
         ));
     }
+    let reviewed = Reviewed { c: &c, sig: &sig, src: &src, est: &estimate, pred: &predicted, n: &noise };
     let text = match a.format {
-        Format::Json => {
-            serde_json::to_string_pretty(&json_report(&c, &sig, &src, &estimate, &predicted, &noise, &warnings))? + "\n"
-        }
-        Format::Text => text_report(&c, &sig, &src, &estimate, &predicted, &noise),
+        Format::Json => serde_json::to_string_pretty(&json_report(&reviewed, &warnings))? + "\n",
+        Format::Text => text_report(&reviewed),
     };
     crate::io::emit(None, &text)?;
     if a.format == Format::Text {
@@ -250,14 +249,18 @@ fn opt_ms(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{} ms", num(v * 1e3, 3)))
 }
 
-fn text_report(
-    c: &Config,
-    sig: &attune::ident::Signals,
-    src: &Source,
-    est: &StepEstimate,
-    pred: &Option<Predicted>,
-    n: &NoiseReport,
-) -> String {
+/// What a review found, for its reports.
+struct Reviewed<'a> {
+    c: &'a Config<'a>,
+    sig: &'a attune::ident::Signals,
+    src: &'a Source,
+    est: &'a StepEstimate,
+    pred: &'a Option<Predicted>,
+    n: &'a NoiseReport,
+}
+
+fn text_report(r: &Reviewed) -> String {
+    let Reviewed { c, sig, src, est, pred, n } = *r;
     let a = c.a;
     let mut o = String::new();
     o += &format!(
@@ -341,15 +344,8 @@ fn text_report(
     o
 }
 
-fn json_report(
-    c: &Config,
-    sig: &attune::ident::Signals,
-    src: &Source,
-    est: &StepEstimate,
-    pred: &Option<Predicted>,
-    n: &NoiseReport,
-    warnings: &[String],
-) -> Value {
+fn json_report(r: &Reviewed, warnings: &[String]) -> Value {
+    let Reviewed { c, sig, src, est, pred, n } = *r;
     let (measured, refused) = match est {
         StepEstimate::Measured(m) => (serde_json::to_value(m).unwrap_or(Value::Null), Value::Null),
         StepEstimate::Refused(why) => (Value::Null, json!(why)),
