@@ -44,6 +44,7 @@ class Design:
     phase_margin_deg: Optional[float]
     outcome: str
     stable: bool
+    robust: Optional[Dict[str, float]]
     @property
     def arch(self) -> str: ...
     def report(self) -> str: ...
@@ -81,6 +82,7 @@ def tune(
     starts: int = 8,
     seed: int = 1,
     fix: Optional[Dict[str, float]] = None,
+    robust: bool = False,
 ) -> Design: ...
 def analyze(
     model: Model,

@@ -42,13 +42,15 @@ fn spec_err(e: attune::SpecError) -> PyErr {
 struct Model {
     inner: attune::spec::Model,
     text: String,
+    /// The file it was read from: an `[uncertainty]` table's `models` are relative to it.
+    path: Option<std::path::PathBuf>,
 }
 
 impl Model {
     fn parse(text: String) -> PyResult<Model> {
         let inner = attune::spec::Model::parse(&text).map_err(spec_err)?;
         inner.lti().map_err(spec_err)?;
-        Ok(Model { inner, text })
+        Ok(Model { inner, text, path: None })
     }
 
     fn lti(&self) -> &LtiModel {
@@ -223,7 +225,7 @@ fn load_model(path: std::path::PathBuf) -> PyResult<Model> {
     let inner =
         attune::spec::Model::parse(&text).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
     inner.lti().map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
-    Ok(Model { inner, text })
+    Ok(Model { inner, text, path: Some(path) })
 }
 
 /// `(‖G‖∞, peak frequency in rad/s or None)`: ∞ when the model is unstable; delays are ignored
@@ -317,6 +319,10 @@ struct Design {
     outcome: &'static str,
     #[pyo3(get)]
     stable: bool,
+    /// With `robust=True`: the worst `J_S` and `J_R` over the family, its members and ranges
+    /// (the synthesis members, the dense re-check and the worst-case search between them).
+    #[pyo3(get)]
+    robust: Option<HashMap<String, f64>>,
     arch: Arch,
     plant: attune::loops::AxisPlant,
     law: attune::arch::ControlLaw,
@@ -346,6 +352,7 @@ fn design(a: &attune::tuning::Analysis, outcome: Outcome, problem: &attune::tuni
         phase_margin_deg: a.metrics.phase_margin_deg,
         outcome: outcome_name(outcome),
         stable: a.stable,
+        robust: None,
         arch: a.gains.arch,
         plant: problem.plant.clone(),
         law: problem.law,
@@ -449,7 +456,9 @@ impl Design {
 /// Tunes the gains of `arch` on `model` for the requirement `req` (`hbw`, `lbw` or a file):
 /// min J_S s.t. J_R ≤ 1, made feasible on the exact delay. Raises `attune.Infeasible` when no
 /// start is stabilising and feasible. `autopilot` (`px4`, `px4@1.15`, `ardupilot`) tunes in its
-/// loop, with `params` (NAME → value) over the release's defaults.
+/// loop, with `params` (NAME → value) over the release's defaults. `robust=True` tunes one gain
+/// set for the family that the model's `[uncertainty]` table describes; `Design.robust` then
+/// holds the worst case over it.
 ///
 /// >>> import attune
 /// >>> g = attune.tf([9216.69, 23244.8], [1.0, 20.8856, 110.458, 860.449], delay=0.006943)
@@ -457,7 +466,7 @@ impl Design {
 /// >>> d.outcome, round(d.js, 4), list(d.gains)
 /// ('met', 0.8933, ['kp', 'ki', 'kd', 'kr'])
 #[pyfunction]
-#[pyo3(signature = (model, req = "hbw", arch = "cascade", autopilot = None, params = None, axis = None, starts = 8, seed = 1, fix = None))]
+#[pyo3(signature = (model, req = "hbw", arch = "cascade", autopilot = None, params = None, axis = None, starts = 8, seed = 1, fix = None, robust = false))]
 #[allow(clippy::too_many_arguments)]
 fn tune(
     py: Python<'_>,
@@ -470,6 +479,7 @@ fn tune(
     starts: usize,
     seed: u64,
     fix: Option<HashMap<String, f64>>,
+    robust: bool,
 ) -> PyResult<Design> {
     let arch = arch_of(arch)?;
     let req = requirement(req)?;
@@ -490,6 +500,9 @@ fn tune(
     let mut setup = Setup::new(model.plant()?, lp, req.ws, req.wr, attune::tuning::DEFAULT_PADE);
     setup.disk_alpha_min = req.disk_alpha_min;
     let problem = setup.problem().map_err(py_err)?;
+    if robust {
+        return tune_robust(py, model, setup, problem, &opts);
+    }
     let (used, res) = py.detach(|| attune::tuning::tune::tune_exact_delay(&problem, &opts)).map_err(py_err)?;
     let problem = used.unwrap_or(problem);
     let outcome = res.outcome();
@@ -501,6 +514,52 @@ fn tune(
         )));
     }
     Ok(design(&res.analysis, outcome, &problem))
+}
+
+/// One gain set for the family of `model`'s `[uncertainty]` table (`tune --robust`).
+fn tune_robust(
+    py: Python<'_>,
+    model: &Model,
+    setup: Setup,
+    problem: attune::tuning::Problem,
+    opts: &TuneOptions,
+) -> PyResult<Design> {
+    let unc = model.inner.uncertainty.clone().ok_or_else(|| {
+        PyValueError::new_err(
+            "robust=True needs an [uncertainty] table in the model (gain = [lo, hi], delay = [lo, hi])",
+        )
+    })?;
+    let mut bases = vec![("nominal".to_string(), model.plant()?)];
+    for m in &unc.models {
+        let Some(dir) = model.path.as_ref().map(|p| p.parent().unwrap_or(std::path::Path::new("")).to_path_buf())
+        else {
+            return Err(PyValueError::new_err(format!(
+                "the [uncertainty] table lists the model {m}, relative to a file: read the model with load_model"
+            )));
+        };
+        let member = load_model(dir.join(m))?;
+        bases.push((m.clone(), member.plant()?));
+    }
+    let family = attune::tuning::family::Family { bases: &bases, ranges: unc.ranges(), setup };
+    let res = py.detach(|| attune::tuning::robust::tune_robust(&family, opts)).map_err(py_err)?;
+    let outcome = attune::tuning::robust::robust_outcome(&res.members, &res.check);
+    if !res.feasible || outcome == Outcome::Infeasible || outcome == Outcome::Unstable {
+        return Err(Infeasible::new_err(format!(
+            "no gain set keeps every member of the family stable with J_R <= 1 (best worst case: J_R = {:.6}, over {} \
+             members and the ranges)",
+            res.check.worst_jr.max(res.worst_jr),
+            res.members.len()
+        )));
+    }
+    let a = py.detach(|| attune::tuning::analyze(&problem, &res.gains)).map_err(py_err)?;
+    let mut d = design(&a, outcome, &problem);
+    d.robust = Some(HashMap::from([
+        ("worst_js".to_string(), res.check.worst_js.max(res.worst_js)),
+        ("worst_jr".to_string(), res.check.worst_jr.max(res.worst_jr)),
+        ("members".to_string(), res.members.len() as f64),
+        ("checked".to_string(), res.check.members as f64),
+    ]));
+    Ok(d)
 }
 
 /// The report of given `gains` (a dict: kp, ki, kd, kr for the cascade) on `model`.

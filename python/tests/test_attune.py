@@ -190,3 +190,15 @@ def test_tunes_in_threads_are_the_serial_tunes():
     with ThreadPoolExecutor(max_workers=2) as pool:
         threaded = list(pool.map(lambda q: attune.tune(g, req=q, starts=4).gains, reqs))
     assert threaded == serial
+
+
+def test_a_robust_design_is_the_command_lines():
+    path = os.path.join(ROOT, "data", "pitch-uncertain.toml")
+    out = subprocess.run([_tune_binary(), "--robust", "--arch", "cascade", "--req", "lbw", path, "--format", "json"],
+                         capture_output=True, text=True)
+    cli = json.loads(out.stdout)
+    d = attune.tune(attune.load_model(path), req="lbw", robust=True)
+    assert d.gains == {k: cli["gains"][k] for k in ["kp", "ki", "kd", "kr"]}
+    assert d.robust["worst_jr"] <= 1 + 1e-6 and d.robust["members"] >= 9
+    with pytest.raises(ValueError, match="uncertainty"):
+        attune.tune(attune.load_model(PITCH), robust=True)
