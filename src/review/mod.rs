@@ -196,3 +196,49 @@ pub fn noise_report(
     }
     NoiseReport { from_hz, gyro, gyro_peaks, gyro_rms, dterm: dterm_spec, dterm_rms, notch_candidates, warnings }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// Any record, of any length and rate, constant or wild, gives an estimate or a
+        /// refusal and a noise report: no panic, no non-finite number.
+        #[test]
+        fn any_record_is_measured_or_refused(
+            n in 0usize..6000,
+            dt in 1e-4f64..0.05,
+            seed in any::<u64>(),
+            scale in prop_oneof![Just(0.0), 1e-6f64..1e3],
+            steps in 1usize..400,
+        ) {
+            let mut state = seed | 1;
+            let mut rnd = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let mut level = 0.0;
+            let r: Vec<f64> = (0..n).map(|k| { if k % steps == 0 { level = scale * rnd(); } level }).collect();
+            let y: Vec<f64> = r.iter().map(|v| 0.9 * v + 0.01 * scale * rnd()).collect();
+            let opts = StepOptions::default();
+            match measured_step(&r, &y, dt, &opts) {
+                Ok(StepEstimate::Measured(m)) => {
+                    prop_assert!(m.y.iter().chain(&m.spread).all(|v| v.is_finite()));
+                    let c = compare(&m, &m.y, dt);
+                    prop_assert!(c.rms_error == 0.0 || m.confidence == Confidence::Poor);
+                }
+                Ok(StepEstimate::Refused(why)) => prop_assert!(!why.is_empty()),
+                Err(e) => prop_assert!(!e.to_string().is_empty()),
+            }
+            if n >= 16 {
+                let rep = noise_report(&y, dt, 10.0, Some(&|s: C64| s * 0.01), &[]);
+                prop_assert!(rep.gyro_rms.is_finite() && rep.dterm_rms.is_some_and(|d| d.is_finite()));
+            }
+        }
+    }
+}
