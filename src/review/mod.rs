@@ -5,7 +5,7 @@
 //!   deconvolution, with its confidence;
 //! * [`compare`]: against the response the model predicts in the autopilot's loop as it samples
 //!   it (`crate::loops::sampled::Sampling::rate_step`), with the vehicle's gains and filters;
-//! * [`noise::NoiseReport`]: the rate's and the D term's spectra, their peaks, where a notch
+//! * [`noise_report`]: the rate's and the D term's spectra, their peaks, where a notch
 //!   would help and whether the D term's noise is high.
 //!
 //! The thresholds of the verdicts are constants here, each with its reason.
