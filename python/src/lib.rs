@@ -538,6 +538,9 @@ fn tune_robust(
             )));
         };
         let member = load_model(dir.join(m))?;
+        if member.inner.uncertainty.is_some() {
+            return Err(PyValueError::new_err(format!("{m}: a member model cannot carry its own [uncertainty]")));
+        }
         bases.push((m.clone(), member.plant()?));
     }
     let family = attune::tuning::family::Family { bases: &bases, ranges: unc.ranges(), setup };
@@ -558,7 +561,12 @@ fn tune_robust(
         ("worst_jr".to_string(), res.check.worst_jr.max(res.worst_jr)),
         ("members".to_string(), res.members.len() as f64),
         ("checked".to_string(), res.check.members as f64),
+        // W_R was scaled by this so that J_R <= 1 holds as the autopilot samples the loop (1: not).
+        ("wr_factor".to_string(), res.wr_factor),
+        // The Padé order the family was tuned with (raised for the exact delay over the ranges).
+        ("pade".to_string(), res.pade as f64),
     ]));
+    d.pade = res.pade;
     Ok(d)
 }
 

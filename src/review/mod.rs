@@ -31,7 +31,8 @@ pub enum Prediction {
     Predicts,
     /// They do not.
     DoesNotPredict,
-    /// The measured step is too uncertain for a verdict.
+    /// The measured step is too uncertain for a verdict: poor confidence, or a difference
+    /// within twice its spread.
     Inconclusive,
 }
 
@@ -89,6 +90,16 @@ pub fn compare(measured: &MeasuredStep, predicted: &[f64], dt: f64) -> Compariso
         (
             Prediction::Predicts,
             format!("the steps differ by {} rms (threshold {RMS_PREDICTS})", crate::fmt_short(rms, 2)),
+        )
+    } else if rms <= RMS_PREDICTS + 2.0 * measured.spread_rms {
+        (
+            Prediction::Inconclusive,
+            format!(
+                "the steps differ by {} rms, above the threshold {RMS_PREDICTS} but within twice the measured step's \
+                 spread ({} rms): fly longer or sharper stick inputs",
+                crate::fmt_short(rms, 2),
+                crate::fmt_short(measured.spread_rms, 2)
+            ),
         )
     } else {
         let what = match (measured.figures.overshoot_pct - figures.overshoot_pct, measured.figures.final_value) {
@@ -201,6 +212,30 @@ pub fn noise_report(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_difference_within_the_measured_spread_is_no_verdict() {
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.005).collect();
+        let y: Vec<f64> = t.iter().map(|t| 1.0 - (-t / 0.03).exp()).collect();
+        let mut m = MeasuredStep {
+            t: t.clone(),
+            y: y.clone(),
+            spread: vec![0.03; 100],
+            spread_rms: 0.03,
+            windows_used: 10,
+            windows: 10,
+            activity: 1.0,
+            excited_hz: 30.0,
+            figures: StepFigures::of(&t, &y),
+            confidence: Confidence::Marginal,
+            confidence_reason: None,
+        };
+        let off: Vec<f64> = y.iter().map(|v| v + 0.08).collect();
+        assert_eq!(compare(&m, &off, 0.005).verdict, Prediction::Inconclusive);
+        m.spread_rms = 0.01;
+        assert_eq!(compare(&m, &off, 0.005).verdict, Prediction::DoesNotPredict);
+        assert_eq!(compare(&m, &y, 0.005).verdict, Prediction::Predicts);
+    }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]

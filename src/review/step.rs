@@ -77,11 +77,18 @@ pub const SETTLING_BAND: f64 = 0.05;
 impl StepFigures {
     /// The figures of `y` sampled at `t`.
     pub fn of(t: &[f64], y: &[f64]) -> StepFigures {
-        let n = y.len();
+        let n = y.len().min(t.len());
+        if n == 0 {
+            return StepFigures { final_value: 0.0, rise_s: None, delay_s: None, overshoot_pct: 0.0, settling_s: None };
+        }
+        let (t, y) = (&t[..n], &y[..n]);
         let tail = &y[n - (n / 5).max(1)..];
         let fin = tail.iter().sum::<f64>() / tail.len() as f64;
         let cross = |level: f64| -> Option<f64> {
             let target = level * fin;
+            if (y[0] - target) * fin.signum() >= 0.0 {
+                return Some(t[0]);
+            }
             (1..n).find(|&k| (y[k] - target) * fin.signum() >= 0.0).map(|k| {
                 let (a, b) = (y[k - 1], y[k]);
                 let f = if b != a { ((target - a) / (b - a)).clamp(0.0, 1.0) } else { 0.0 };
@@ -91,8 +98,14 @@ impl StepFigures {
         let (t10, t90) = (cross(0.1), cross(0.9));
         let peak = y.iter().map(|v| v * fin.signum()).fold(f64::NEG_INFINITY, f64::max) * fin.signum();
         let overshoot = if fin != 0.0 { ((peak - fin) / fin * 100.0).max(0.0) } else { 0.0 };
+        // The time after the last sample outside the band; none when the last one is (it has not
+        // settled), the start when none is.
         let settling = if fin != 0.0 {
-            (0..n).rev().find(|&k| (y[k] - fin).abs() > SETTLING_BAND * fin.abs()).map(|k| t[(k + 1).min(n - 1)])
+            match (0..n).rev().find(|&k| (y[k] - fin).abs() > SETTLING_BAND * fin.abs()) {
+                None => Some(t[0]),
+                Some(k) if k + 1 < n => Some(t[k + 1]),
+                Some(_) => None,
+            }
         } else {
             None
         };
@@ -182,6 +195,12 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
             return Err(Error::InvalidArgument(format!("{name} = {v} must be > 0")));
         }
     }
+    if opts.min_windows < 2 {
+        return Err(Error::InvalidArgument(format!(
+            "min_windows = {}: the spread and the coherence need at least 2 windows",
+            opts.min_windows
+        )));
+    }
     if r.iter().chain(y).any(|v| !v.is_finite()) {
         return Err(Error::NonFinite("the setpoint or the rate".into()));
     }
@@ -206,7 +225,7 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
             crate::fmt_short(opts.min_activity.to_degrees(), 3),
             active.len(),
             windows,
-            crate::fmt_short(opts.window_s, 3),
+            crate::fmt_short(nw as f64 * dt, 3),
             opts.min_windows
         )));
     }
@@ -305,6 +324,10 @@ pub fn measured_step(r: &[f64], y: &[f64], dt: f64, opts: &StepOptions) -> Resul
     let excited_hz = excited_band(r, y, &active, nw, dt);
     let bw = figures.bandwidth_hz();
     let (confidence, reason) = match bw {
+        None if figures.rise_s == Some(0.0) => (
+            Confidence::Poor,
+            Some("the estimate rises within one sample: the log is too slow for this loop".to_string()),
+        ),
         None => (Confidence::Poor, Some("the estimate does not rise to 90 % of its final value".to_string())),
         Some(bw) if spread_rms <= SPREAD_GOOD && excited_hz >= EXCITED_GOOD * bw => (Confidence::Good, None),
         Some(bw) if spread_rms <= SPREAD_USABLE && excited_hz >= bw => (
@@ -415,6 +438,23 @@ mod tests {
             StepEstimate::Refused(why) => assert!(why.contains("stick inputs"), "{why}"),
             StepEstimate::Measured(_) => panic!("a quiet stick gave an estimate"),
         }
+    }
+
+    #[test]
+    fn regression_settling_rise_and_empty_records() {
+        let t: Vec<f64> = (0..10).map(|k| k as f64 * 0.01).collect();
+        // Never outside the band: settled from the start; still outside at the end: not settled
+        // (it once read as settled at the last sample); a rise within the first sample is 0.
+        assert_eq!(StepFigures::of(&t, &[1.0; 10]).settling_s, Some(0.0));
+        let ringing: Vec<f64> = (0..10).map(|k| if k % 2 == 0 { 1.2 } else { 0.8 }).collect();
+        assert_eq!(StepFigures::of(&t, &ringing).settling_s, None);
+        assert_eq!(StepFigures::of(&t, &[1.0; 10]).rise_s, Some(0.0));
+        let e = StepFigures::of(&[], &[]);
+        assert!(e.rise_s.is_none() && e.settling_s.is_none());
+        // One window cannot give a spread or a coherence.
+        let (r, y) = flight(0.03, 0.02, 0.002, 30_000);
+        let one = StepOptions { min_windows: 1, ..StepOptions::default() };
+        assert!(measured_step(&r, &y, 0.002, &one).is_err());
     }
 
     #[test]

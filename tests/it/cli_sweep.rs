@@ -117,6 +117,17 @@ fn shards_from_the_schedulers_environment_merge_into_the_serial_table() {
     }
     let out = merge(&all, &merged);
     assert!(out.status.code() == Some(2) && String::from_utf8_lossy(&out.stderr).contains("exists"));
+    // A row of another case than its shard's, beyond the run, or with an edited key.
+    let forged = dir.path().join("forged.csv");
+    let text = std::fs::read_to_string(&all[3]).unwrap();
+    let prov_of = |p: &Path| p.with_file_name(format!("{}.provenance.json", p.file_name().unwrap().to_str().unwrap()));
+    std::fs::copy(prov_of(&all[3]), prov_of(&forged)).unwrap();
+    for (from, to, says) in [("\n3,", "\n99,", "beyond the run"), ("cascade|", "cascadx|", "not the cases")] {
+        std::fs::write(&forged, text.replacen(from, to, 1)).unwrap();
+        let out = merge(&[all[0].clone(), all[1].clone(), all[2].clone(), forged.clone()], &dir.path().join("bad.csv"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.code() == Some(2) && err.contains(says), "{says}: {err}");
+    }
     // Outside a scheduler, auto says what it needs.
     let out = tune()
         .arg("sweep")

@@ -234,3 +234,38 @@ fn bad_options_are_refused_before_any_work() {
         assert!(err.contains(says) && out.stdout.is_empty(), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn regression_a_torque_model_predicts_what_its_normalised_twin_does_with_a_feed_forward() {
+    // The prediction once scaled the gains to a torque model's units but not the feed-forward:
+    // with MC_PITCHRATE_FF set, a model in N·m (torque_nm_per_unit = 2) predicted another step
+    // than the same plant in normalised units.
+    let dir = tempfile::tempdir().unwrap();
+    let f = stick_flight();
+    let [kp, ki, kd, _] = f.gains;
+    let log = write_ulog(dir.path(), "flight.ulg", &f, [kp, ki, kd]);
+    let normalised = truth_model(dir.path(), &f);
+    let text = std::fs::read_to_string(&normalised).unwrap();
+    let num: Vec<f64> = f.plant.num().iter().map(|c| c / 2.0).collect();
+    let torque = dir.path().join("torque.toml");
+    let v = |c: &[f64]| c.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", ");
+    let body = text.replacen(&format!("num = [{}]", v(f.plant.num())), &format!("num = [{}]", v(&num)), 1);
+    std::fs::write(&torque, format!("input = \"torque\"\ntorque_nm_per_unit = 2.0\n{body}")).unwrap();
+    let step = |model: &std::path::Path| {
+        let (_, v) = tune_json(&[
+            "review",
+            log.to_str().unwrap(),
+            "--axis",
+            "pitch",
+            "--model",
+            model.to_str().unwrap(),
+            "--set",
+            "MC_PITCHRATE_FF=0.1",
+        ]);
+        step_of(&v["prediction"], "step")
+    };
+    let (a, b) = (step(&normalised), step(&torque));
+    assert_eq!(a.len(), b.len());
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-9, "the two models predict different steps: {worst}");
+}

@@ -144,15 +144,20 @@ fn predict(c: &Config, path: &std::path::Path, m: &MeasuredStep) -> Result<Predi
         .map_err(anyhow::Error::msg)
         .with_context(|| bad(format!("--model {}", path.display())))?;
     let (gains, _) = applied.profile.vehicle_gains(file, scale).with_context(|| bad("--params"))?;
-    let k = applied.conversion.unwrap_or(1.0);
+    // The gains are in the model's units (a torque model's N·m per unit): so is the
+    // feed-forward, which the profile gives per normalised unit. A model normalised for the
+    // other autopilot is converted as the tuning converts it, on the plant.
     let g = gains.values;
-    let loop_gains = [g[0] * k, g[1] * k, g[2] * k, g[3]];
-    let s = &applied.lm.sampling;
+    let mut s = applied.lm.sampling.clone();
+    s.rate_ff *= scale;
+    let plant = match applied.conversion {
+        Some(k) if k != 1.0 => loaded.plant.perturbed(k, None).map_err(|e| bad_input(e.reason()))?,
+        _ => loaded.plant.clone(),
+    };
     let h = s.period();
     let steps = (m.t.last().copied().unwrap_or(0.5) / h).ceil() as usize + 2;
-    let step = s
-        .rate_step(&loaded.plant, &loop_gains, steps)
-        .map_err(|e| bad_input(format!("--model {}: {}", path.display(), e.reason())))?;
+    let step =
+        s.rate_step(&plant, &g, steps).map_err(|e| bad_input(format!("--model {}: {}", path.display(), e.reason())))?;
     let mut notes = applied.lm.notes.clone();
     if let Some((n, f)) = applied.normalization_mismatch {
         notes.push(format!(
@@ -204,6 +209,7 @@ fn noise_of(
 /// `K_D D(s)` from the filtered rate to the normalised output, as the loop's law computes it.
 fn d_path(lm: &LoopModel, kd: f64) -> impl Fn(C64) -> C64 {
     let law = lm.sampling.law;
+    let h = lm.sampling.period();
     move |s: C64| {
         let lp = |hz: f64| {
             if hz > 0.0 {
@@ -215,7 +221,10 @@ fn d_path(lm: &LoopModel, kd: f64) -> impl Fn(C64) -> C64 {
         };
         match law {
             SampledLaw::Px4 { deriv_filter, .. } => s * kd * deriv_filter / (s + deriv_filter),
-            SampledLaw::ArduPilot { flte_hz, fltd_hz, .. } => s * kd * lp(flte_hz) * lp(fltd_hz),
+            // AC_PID differentiates by a backward difference at the loop rate, (1 − e^{−sh})/h.
+            SampledLaw::ArduPilot { flte_hz, fltd_hz, .. } => {
+                (C64::new(1.0, 0.0) - (-s * h).exp()) / h * kd * lp(flte_hz) * lp(fltd_hz)
+            }
         }
     }
 }

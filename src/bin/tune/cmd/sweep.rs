@@ -258,6 +258,14 @@ pub fn merge(m: &MergeArgs) -> Result<Exit> {
         }
         seen[i] = Some(path.clone());
         let (_, shard_rows, _) = existing(path, fmt)?;
+        if let Some(r) = shard_rows.iter().find(|r| r.case >= prov.cases) {
+            return Err(bad_input(format!(
+                "{}: case {} is beyond the run's {} cases",
+                path.display(),
+                r.case,
+                prov.cases
+            )));
+        }
         if let Some(r) = shard_rows.iter().find(|r| r.case % n != i) {
             return Err(bad_input(format!("{}: case {} is not one of shard {}/{n}'s", path.display(), r.case, i + 1)));
         }
@@ -284,6 +292,13 @@ pub fn merge(m: &MergeArgs) -> Result<Exit> {
             list.join(", "),
             if missing.len() > 8 { ", ..." } else { "" }
         )));
+    }
+    // The rows' keys, in case order, are the run's cases (its fingerprint).
+    let keys: String = rows.iter().map(|r| r.key.as_str()).collect::<Vec<_>>().join("\n");
+    if format!("{:016x}", fnv(keys.as_bytes())) != prov.cases_fnv {
+        return Err(bad_input(
+            "tune sweep merge: the rows' case keys are not the cases the provenance records (edited rows?)",
+        ));
     }
     let mut out = Vec::new();
     for (k, row) in rows.iter().enumerate() {
