@@ -86,6 +86,29 @@ pub enum SampledLaw {
     },
 }
 
+impl SampledLaw {
+    /// The D path per unit of `K_D`, from the filtered rate the controller reads to its output,
+    /// at `s` for a loop step of `h` seconds: PX4's `N s/(s + N)` on the rate, ArduPilot's
+    /// backward difference `(1 − e^{−sh})/h` of the error through `FLTE` and `FLTD` (continuous
+    /// one-pole equivalents). A review's D-term noise is the rate's spectrum through it.
+    pub fn d_path(&self, s: C64, h: f64) -> C64 {
+        let lp = |hz: f64| {
+            if hz > 0.0 {
+                let w = 2.0 * std::f64::consts::PI * hz;
+                C64::new(w, 0.0) / (s + w)
+            } else {
+                C64::new(1.0, 0.0)
+            }
+        };
+        match *self {
+            SampledLaw::Px4 { deriv_filter, .. } => s * deriv_filter / (s + deriv_filter),
+            SampledLaw::ArduPilot { flte_hz, fltd_hz, .. } => {
+                (C64::new(1.0, 0.0) - (-s * h).exp()) / h * lp(flte_hz) * lp(fltd_hz)
+            }
+        }
+    }
+}
+
 /// The loop's figures at the sampling instants.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampledFigures {
@@ -648,6 +671,21 @@ mod tests {
         let f = s.evaluate(&plant, &[2.0, 0.4, 0.005, 3.3], &ws, &wr).unwrap();
         assert!(!f.stable && f.js.is_infinite() && f.jr.is_infinite() && f.spectral_radius > 1.0);
     }
+    #[test]
+    fn the_d_path_is_a_derivative_well_below_its_filters() {
+        let s = C64::new(0.0, 2.0);
+        let px4 = SampledLaw::Px4 { deriv_filter: 200.0, torque_cutoff_hz: None };
+        let ap = SampledLaw::ArduPilot { fltt_hz: 20.0, flte_hz: 0.0, fltd_hz: 20.0 };
+        for law in [px4, ap] {
+            let d = law.d_path(s, 1.0 / 400.0);
+            assert!((d - s).norm() < 0.02 * s.norm(), "{law:?}: {d}");
+        }
+        // The backward difference at Nyquist: |2/h|, not π/h.
+        let nyq = C64::new(0.0, std::f64::consts::PI * 400.0);
+        let unfiltered = SampledLaw::ArduPilot { fltt_hz: 0.0, flte_hz: 0.0, fltd_hz: 0.0 };
+        assert!((unfiltered.d_path(nyq, 1.0 / 400.0).norm() - 800.0).abs() < 1e-6);
+    }
+
     #[test]
     fn the_rate_step_of_a_proportional_loop_settles_where_the_continuous_loop_does() {
         // G = 20/(s + 5), P only: the closed loop kp·20/(s + 5 + 20·kp), final value

@@ -64,6 +64,8 @@ pub struct Config<'a> {
     /// The parameters and where they came from.
     pub params: Option<(PathBuf, ParamFile)>,
     pub sets: Vec<(String, f64)>,
+    /// `--model`, read and checked.
+    pub model: Option<(PathBuf, crate::cli::setup::Loaded)>,
 }
 
 /// Validates the arguments and reads the small inputs (the model is read by the run).
@@ -74,11 +76,6 @@ pub fn config(a: &ReviewArgs) -> Result<Config<'_>> {
         return Err(bad_input(format!("--length: {} s must be within 0.1 to 2 s", a.length)));
     }
     let kind = log_kind(&a.log)?;
-    if let Some(m) = &a.model {
-        if !m.is_file() {
-            return Err(bad_input(format!("--model {}: no such file", m.display())));
-        }
-    }
     let spec = match (&a.autopilot, kind) {
         (Some(n), _) => Some(ProfileSpec::parse(n).with_context(|| bad("--autopilot"))?),
         (None, LogKind::Ulog) => Some(ProfileSpec::parse("px4")?),
@@ -101,5 +98,23 @@ pub fn config(a: &ReviewArgs) -> Result<Config<'_>> {
         }
     }
     let sets = crate::cli::autopilot::parse_sets(&a.set)?;
-    Ok(Config { a, axis: a.axis.into(), kind, spec, params, sets })
+    let model = match &a.model {
+        None => None,
+        Some(m) if !m.is_file() => return Err(bad_input(format!("--model {}: no such file", m.display()))),
+        Some(m) => {
+            let loaded = crate::cli::setup::load_plant(m)?;
+            if loaded.plant.is_measured() {
+                return Err(bad_input(format!(
+                    "--model {}: measured frequency-response data have no step response; give a [tf], [ss] or [zpk] \
+                     model",
+                    m.display()
+                )));
+            }
+            if params.is_none() {
+                return Err(bad_input("--model: the vehicle's gains are needed: give --params"));
+            }
+            Some((m.clone(), loaded))
+        }
+    };
+    Ok(Config { a, axis: a.axis.into(), kind, spec, params, sets, model })
 }

@@ -11,9 +11,8 @@ use crate::logs::LogKind;
 use crate::logs::{read_ulog, Source};
 use anyhow::Context as _;
 use anyhow::Result;
-use attune::autopilot::{Autopilot, Included, LoopModel, Profile};
+use attune::autopilot::{Autopilot, Included, LoopModel};
 use attune::linalg::C64;
-use attune::loops::sampled::SampledLaw;
 use attune::review::{
     compare, measured_step, noise_report, Comparison, MeasuredStep, NoiseReport, NotchBand, StepEstimate, StepOptions,
 };
@@ -61,8 +60,9 @@ pub fn run(c: Config) -> Result<Exit> {
         }
         None => None,
     };
-    if let (Some((_, missing)), Some((p, _))) = (&profile, &c.params) {
-        let gains_missing: Vec<&String> = missing.iter().filter(|m| gain_names(&profile, axis).contains(m)).collect();
+    if let (Some((prof, missing)), Some((p, _))) = (&profile, &c.params) {
+        let names = prof.gain_map();
+        let gains_missing: Vec<&String> = missing.iter().filter(|m| names.contains(m)).collect();
         if !gains_missing.is_empty() {
             warnings.push(format!(
                 "{} does not record {}: the release defaults are used",
@@ -71,11 +71,19 @@ pub fn run(c: Config) -> Result<Exit> {
             ));
         }
     }
-    let predicted = match (&a.model, measured) {
-        (Some(path), Some(m)) => Some(predict(&c, path, m)?),
-        _ => None,
+    let predicted = match measured {
+        Some(m) => predict(&c, m)?,
+        None => None,
     };
-    let noise = noise_of(&sig.y, sig.dt, measured, profile.as_ref().map(|p| &p.0), c.params.is_some())?;
+    // The loop's filters and D path (they do not depend on what a model contains).
+    let lm = match &profile {
+        Some((p, _)) => Some(p.loop_model(Included::default()).map_err(|e| bad_input(e.reason()))?),
+        None => None,
+    };
+    let kd = profile.as_ref().map(|(p, _)| {
+        p.vehicle_gains(&attune::autopilot::ParamFile::from_log(Vec::new()), 1.0).map_or(0.0, |g| g.0.values[2])
+    });
+    let noise = noise_of(&sig.y, sig.dt, measured, lm.as_ref(), kd.filter(|_| c.params.is_some()));
     warnings.extend(noise.warnings.iter().cloned());
     let status = match (&estimate, &predicted) {
         (StepEstimate::Refused(_), _) => Exit::Infeasible,
@@ -89,23 +97,16 @@ pub fn run(c: Config) -> Result<Exit> {
     };
     if let Some(dir) = &a.plot {
         let title = format!("{} ({})", a.log.display(), axis.name());
-        let mut outputs: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
+        let mut figures = Vec::new();
         if let Some(m) = measured {
-            let fig = attune::plot::review::step(m, predicted.as_ref().map(|p| &p.comparison), &title);
-            outputs.push((dir.join("review.svg"), attune::plot::render_svg(&fig)?.into_bytes()));
+            figures
+                .push(("review.svg", attune::plot::review::step(m, predicted.as_ref().map(|p| &p.comparison), &title)));
         }
-        let filters = profile.as_ref().map(|p| filter_curves(&p.0, &noise)).transpose()?.unwrap_or_default();
-        let fig = attune::plot::review::noise(&noise, &filters, &title);
-        outputs.push((dir.join("noise.svg"), attune::plot::render_svg(&fig)?.into_bytes()));
-        std::fs::create_dir_all(dir)
-            .with_context(|| crate::exit::failed(format!("{}: cannot create", dir.display())))?;
-        let refs: Vec<(&std::path::Path, &[u8])> = outputs.iter().map(|(p, c)| (p.as_path(), c.as_slice())).collect();
-        crate::io::write_all_atomic(&refs)?;
-        crate::io::note_written(format!(
-            "wrote {} to {}",
-            if measured.is_some() { "review.svg, noise.svg" } else { "noise.svg" },
-            dir.display()
-        ));
+        let filters = lm.as_ref().map(|lm| filter_curves(lm, &noise.gyro.f_hz)).unwrap_or_default();
+        figures.push(("noise.svg", attune::plot::review::noise(&noise, &filters, &title)));
+        crate::plots::write_figures(dir, &figures)?;
+        let names: Vec<&str> = figures.iter().map(|f| f.0).collect();
+        crate::io::note_written(format!("wrote {} to {}", names.join(", "), dir.display()));
     }
     let reviewed = Reviewed { c: &c, sig: &sig, src: &src, est: &estimate, pred: &predicted, n: &noise };
     let text = match a.format {
@@ -121,22 +122,10 @@ pub fn run(c: Config) -> Result<Exit> {
     Ok(status)
 }
 
-fn gain_names(profile: &Option<(Profile, Vec<String>)>, _axis: attune::spec::Axis) -> Vec<String> {
-    profile.as_ref().map(|p| p.0.gain_map().to_vec()).unwrap_or_default()
-}
-
 /// The model's step in the vehicle's loop, with the vehicle's gains, against the measured one.
-fn predict(c: &Config, path: &std::path::Path, m: &MeasuredStep) -> Result<Predicted> {
-    let loaded = crate::cli::setup::load_plant(path)?;
-    if loaded.plant.is_measured() {
-        return Err(bad_input(format!(
-            "--model {}: measured frequency-response data have no step response; give a [tf], [ss] or [zpk] model",
-            path.display()
-        )));
-    }
-    let spec = c.spec.ok_or_else(|| bad_input("--model needs the vehicle's loop: give --autopilot"))?;
-    let Some((_, file)) = &c.params else {
-        return Err(bad_input("--model: the vehicle's gains are needed: give --params"));
+fn predict(c: &Config, m: &MeasuredStep) -> Result<Option<Predicted>> {
+    let (Some((path, loaded)), Some(spec), Some((_, file))) = (&c.model, c.spec, &c.params) else {
+        return Ok(None);
     };
     let cfg = crate::cli::autopilot::Config { spec, params: c.params.clone(), sets: c.sets.clone(), sysid: None };
     let applied = cfg.apply(Some(c.axis), &loaded.model, path, false)?;
@@ -165,86 +154,44 @@ fn predict(c: &Config, path: &std::path::Path, m: &MeasuredStep) -> Result<Predi
             num(f, 3)
         ));
     }
-    Ok(Predicted { model: path.display().to_string(), gains: g, comparison: compare(m, &step, h), notes })
+    Ok(Some(Predicted { model: path.display().to_string(), gains: g, comparison: compare(m, &step, h), notes }))
 }
 
 /// The noise report: peaks from 3 times the measured bandwidth (at least 10 Hz), the D term
-/// with the vehicle's D gain and filters when the parameters are known.
-fn noise_of(
-    y: &[f64],
-    dt: f64,
-    m: Option<&MeasuredStep>,
-    profile: Option<&Profile>,
-    have_params: bool,
-) -> Result<NoiseReport> {
+/// with the vehicle's D gain `kd` (normalised output per rad/s²) when the parameters are known.
+fn noise_of(y: &[f64], dt: f64, m: Option<&MeasuredStep>, lm: Option<&LoopModel>, kd: Option<f64>) -> NoiseReport {
     let from_hz = m.and_then(|m| m.figures.bandwidth_hz()).map_or(10.0, |b| (3.0 * b).max(10.0));
-    let (dterm, notches) = match profile {
-        Some(p) => {
-            // The logged rate is after the gyro filters: the D path from it is the D term's own.
-            let logged =
-                p.loop_model(Included { gyro_filter: true, sampling: true }).map_err(|e| bad_input(e.reason()))?;
-            let all = p.loop_model(Included::default()).map_err(|e| bad_input(e.reason()))?;
-            let kd = p
-                .vehicle_gains(&attune::autopilot::ParamFile::from_log(Vec::new()), 1.0)
-                .map(|g| g.0.values[2])
-                .unwrap_or(0.0);
-            let notches: Vec<NotchBand> = all
-                .sampling
-                .sensor_filter
-                .notches
-                .iter()
-                .flatten()
-                .map(|n| NotchBand {
-                    center_hz: n.center / std::f64::consts::TAU,
-                    width_hz: n.bandwidth / std::f64::consts::TAU,
-                })
-                .collect();
-            (have_params.then(|| d_path(&logged, kd)), notches)
-        }
-        None => (None, Vec::new()),
-    };
-    Ok(noise_report(y, dt, from_hz, dterm.as_ref().map(|f| f as &dyn Fn(C64) -> C64), &notches))
-}
-
-/// `K_D D(s)` from the filtered rate to the normalised output, as the loop's law computes it.
-fn d_path(lm: &LoopModel, kd: f64) -> impl Fn(C64) -> C64 {
-    let law = lm.sampling.law;
-    let h = lm.sampling.period();
-    move |s: C64| {
-        let lp = |hz: f64| {
-            if hz > 0.0 {
-                let w = std::f64::consts::TAU * hz;
-                C64::new(w, 0.0) / (s + w)
-            } else {
-                C64::new(1.0, 0.0)
-            }
-        };
-        match law {
-            SampledLaw::Px4 { deriv_filter, .. } => s * kd * deriv_filter / (s + deriv_filter),
-            // AC_PID differentiates by a backward difference at the loop rate, (1 − e^{−sh})/h.
-            SampledLaw::ArduPilot { flte_hz, fltd_hz, .. } => {
-                (C64::new(1.0, 0.0) - (-s * h).exp()) / h * kd * lp(flte_hz) * lp(fltd_hz)
-            }
-        }
-    }
+    let notches: Vec<NotchBand> = lm
+        .iter()
+        .flat_map(|lm| lm.sampling.sensor_filter.notches.iter().flatten())
+        .map(|n| NotchBand {
+            center_hz: n.center / std::f64::consts::TAU,
+            width_hz: n.bandwidth / std::f64::consts::TAU,
+        })
+        .collect();
+    // The logged rate is after the gyro filters: the D path from it is the D term's own.
+    let dterm = lm.zip(kd).map(|(lm, kd)| {
+        let (law, h) = (lm.sampling.law, lm.sampling.period());
+        move |s: C64| law.d_path(s, h) * kd
+    });
+    noise_report(y, dt, from_hz, dterm.as_ref().map(|f| f as &dyn Fn(C64) -> C64), &notches)
 }
 
 /// The configured filters' gains (dB) over the spectrum's band: the gyro filters, and the D
 /// term's filter.
-fn filter_curves(p: &Profile, n: &NoiseReport) -> Result<Vec<attune::plot::review::FilterCurve>> {
-    let all = p.loop_model(Included::default()).map_err(|e| bad_input(e.reason()))?;
-    let f: Vec<f64> = n.gyro.f_hz.iter().copied().filter(|f| *f > 0.0).collect();
+fn filter_curves(lm: &LoopModel, f_hz: &[f64]) -> Vec<attune::plot::review::FilterCurve> {
+    let f: Vec<f64> = f_hz.iter().copied().filter(|f| *f > 0.0).collect();
     let db = |h: &dyn Fn(C64) -> C64| -> Vec<(f64, f64)> {
         f.iter().map(|&f| (f, 20.0 * h(C64::new(0.0, std::f64::consts::TAU * f)).norm().max(1e-12).log10())).collect()
     };
     let mut out = Vec::new();
-    let sensor = all.sampling.sensor_filter;
+    let sensor = lm.sampling.sensor_filter;
     if !sensor.is_identity() {
         out.push(("gyro filters".to_string(), db(&|s| sensor.eval(s))));
     }
-    let d = d_path(&all, 1.0);
-    out.push(("D filter (|D(s)/s|)".to_string(), db(&|s| d(s) / s)));
-    Ok(out)
+    let (law, h) = (lm.sampling.law, lm.sampling.period());
+    out.push(("D filter (|D(s)/s|)".to_string(), db(&|s| law.d_path(s, h) / s)));
+    out
 }
 
 fn autopilot_name(c: &Config) -> String {
