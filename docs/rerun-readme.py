@@ -36,6 +36,7 @@ FILES = [
     "docs/guide/flight-log.md",
     "docs/guide/simulate.md",
     "docs/guide/sweep.md",
+    "docs/guide/cluster.md",
     "docs/guide/robust.md",
     "docs/guide/measured-frequency-response.md",
     "docs/reference/norm.md",
